@@ -1,0 +1,268 @@
+"""The hopper: a point mass on a massless leg, one cycle from apex to apex.
+
+Two integrators share the same muscle kernels:
+
+* :func:`cycle_kernel` -- the continuous model. Flight is closed-form; stance is integrated with
+  classical RK4 on steps aligned to the activation grid (so the kinks of the piecewise-linear A(t)
+  fall on step boundaries), and touch-down, the bottom of stance (v = 0, where the Hill
+  force-velocity law has a kink) and take-off are located exactly by Newton iteration on the step.
+* :func:`hold_step` -- one control period with the muscle force held constant, what a simulator fed
+  by an actuator node does. With a held force the acceleration is piecewise constant, so each
+  period is integrated in closed form, with touch-down, take-off and apex located exactly.
+  :func:`sampled_hops_kernel` chains periods into hops exactly as the simulator node does.
+
+Status codes of a cycle: OK, NO_TAKEOFF (stance longer than ``max_stance``), COLLAPSE (leg shorter
+than ``collapse_height``), BAD_INPUT (release height below L0 or not finite), NO_APEX (sampled
+mode: no apex within the step budget).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from hop_ros.model.activation import activation_at
+from hop_ros.model.muscle import HILL, ground_force, muscle_force
+
+OK, NO_TAKEOFF, COLLAPSE, BAD_INPUT, NO_APEX = 0, 1, 2, 3, 4
+STATUS_NAMES = {OK: 'ok', NO_TAKEOFF: 'no take-off', COLLAPSE: 'collapse',
+                BAD_INPUT: 'bad release height', NO_APEX: 'no apex'}
+
+# Event kinds reported by hold_step.
+TOUCHDOWN, TAKEOFF, APEX = 1, 2, 3
+EVENT_NAMES = {TOUCHDOWN: 'touchdown', TAKEOFF: 'takeoff', APEX: 'apex'}
+
+_L0, _M, _G = 0, 1, 2
+# Number of outputs of cycle_kernel, in this order.
+OUT_FIELDS = ('y1', 'T', 't_td', 't_to', 'v_td', 'v_to', 'F_peak', 'x_max')
+
+
+@njit(cache=True, nogil=True)
+def stance_accel(fl, fv, genes, grid, t, y, v, p):
+    a = activation_at(genes, grid, t)
+    return ground_force(muscle_force(fl, fv, a, y, v, p), p) / p[_M] - p[_G]
+
+
+@njit(cache=True, nogil=True)
+def _rk4(fl, fv, genes, grid, t, y, v, h, p):
+    k1v = stance_accel(fl, fv, genes, grid, t, y, v, p)
+    y2 = y + 0.5 * h * v
+    v2 = v + 0.5 * h * k1v
+    k2v = stance_accel(fl, fv, genes, grid, t + 0.5 * h, y2, v2, p)
+    y3 = y + 0.5 * h * v2
+    v3 = v + 0.5 * h * k2v
+    k3v = stance_accel(fl, fv, genes, grid, t + 0.5 * h, y3, v3, p)
+    y4 = y + h * v3
+    v4 = v + h * k3v
+    k4v = stance_accel(fl, fv, genes, grid, t + h, y4, v4, p)
+    yn = y + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+    vn = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+    return yn, vn
+
+
+@njit(cache=True, nogil=True)
+def _locate(fl, fv, genes, grid, t, y, v, h, p, which):
+    """Sub-step tau in (0, h] where y = L0 (which=0) or v = 0 (which=1): Newton, kept bracketed."""
+    lo, hi = 0.0, h
+    g_lo = (y - p[_L0]) if which == 0 else v
+    tau = 0.5 * h
+    for _ in range(60):
+        yt, vt = _rk4(fl, fv, genes, grid, t, y, v, tau, p)
+        if which == 0:
+            g, dg = yt - p[_L0], vt
+        else:
+            g, dg = vt, stance_accel(fl, fv, genes, grid, t + tau, yt, vt, p)
+        if g == 0.0:
+            return tau
+        if (g < 0.0) == (g_lo < 0.0):
+            lo = tau
+        else:
+            hi = tau
+        nxt = tau - g / dg if dg != 0.0 else 0.5 * (lo + hi)
+        if not (lo < nxt < hi):
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - tau) < 1e-15:
+            return nxt
+        tau = nxt
+    return tau
+
+
+@njit(cache=True, nogil=True)
+def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_height, out, rec):
+    """One continuous-model cycle from an apex at y0 (t = 0) to the next apex.
+
+    Writes OUT_FIELDS into ``out`` and, if ``rec`` has rows, the stance trajectory
+    (t, y, v, ground force) into them. Returns (status, number of rows recorded).
+    """
+    L0, g = p[_L0], p[_G]
+    for i in range(out.shape[0]):
+        out[i] = math.nan
+    if not (y0 >= L0) or not math.isfinite(y0):
+        return BAD_INPUT, 0
+    t_td = math.sqrt(2.0 * (y0 - L0) / g)
+    v_td = -g * t_td
+    out[2] = t_td
+    out[4] = v_td
+    hs = grid / substeps
+    t, y, v = t_td, L0, v_td
+    kink = fv == HILL
+    n_rec = 0
+    F_peak = 0.0
+    x_max = 0.0
+    k = int(math.floor(t / hs)) + 1
+    while True:
+        if rec.shape[0] > n_rec:
+            F = ground_force(muscle_force(fl, fv, activation_at(genes, grid, t), y, v, p), p)
+            rec[n_rec, 0] = t
+            rec[n_rec, 1] = y
+            rec[n_rec, 2] = v
+            rec[n_rec, 3] = F
+            n_rec += 1
+        F = ground_force(muscle_force(fl, fv, activation_at(genes, grid, t), y, v, p), p)
+        if F > F_peak:
+            F_peak = F
+        if L0 - y > x_max:
+            x_max = L0 - y
+        if t - t_td > max_stance:
+            out[6], out[7] = F_peak, x_max
+            return NO_TAKEOFF, n_rec
+        if y < collapse_height:
+            out[6], out[7] = F_peak, x_max
+            return COLLAPSE, n_rec
+        t_next = k * hs
+        h = t_next - t
+        if h <= 1e-13 * hs:
+            k += 1
+            continue
+        yn, vn = _rk4(fl, fv, genes, grid, t, y, v, h, p)
+        if yn > L0 and vn > 0.0:
+            tau = _locate(fl, fv, genes, grid, t, y, v, h, p, 0)
+            _, v_to = _rk4(fl, fv, genes, grid, t, y, v, tau, p)
+            t_to = t + tau
+            if rec.shape[0] > n_rec:
+                rec[n_rec, 0] = t_to
+                rec[n_rec, 1] = L0
+                rec[n_rec, 2] = v_to
+                rec[n_rec, 3] = ground_force(
+                    muscle_force(fl, fv, activation_at(genes, grid, t_to), L0, v_to, p), p)
+                n_rec += 1
+            out[0] = L0 + v_to * v_to / (2.0 * g)
+            out[1] = t_to + v_to / g
+            out[3] = t_to
+            out[5] = v_to
+            out[6], out[7] = F_peak, x_max
+            return OK, n_rec
+        if kink and v < 0.0 and vn > 0.0:
+            # Cross the Hill law's kink at v = 0 on a step boundary, keeping RK4's order.
+            tau = _locate(fl, fv, genes, grid, t, y, v, h, p, 1)
+            y, _ = _rk4(fl, fv, genes, grid, t, y, v, tau, p)
+            v = 0.0
+            t = t + tau
+            continue
+        t, y, v = t_next, yn, vn
+        k += 1
+
+
+@njit(cache=True, nogil=True)
+def _first_positive_root(a2, b, c):
+    """Smallest root > 0 of a2*x^2 + b*x + c (inf if none)."""
+    if a2 == 0.0:
+        if b == 0.0:
+            return math.inf
+        x = -c / b
+        return x if x > 0.0 else math.inf
+    disc = b * b - 4.0 * a2 * c
+    if disc < 0.0:
+        return math.inf
+    sq = math.sqrt(disc)
+    q = -0.5 * (b + (sq if b >= 0.0 else -sq))
+    r1 = q / a2
+    r2 = c / q if q != 0.0 else math.inf
+    best = math.inf
+    if r1 > 0.0 and r1 < best:
+        best = r1
+    if r2 > 0.0 and r2 < best:
+        best = r2
+    return best
+
+
+@njit(cache=True, nogil=True)
+def hold_step(y, v, F, dt, p, ev):
+    """Advance (y, v) by dt with the muscle force F held; exact, with events.
+
+    The ground transmits max(F, 0) (if clamping is on) while the leg is on the ground (y < L0, or
+    y = L0 moving down) and nothing in flight. Events are written to ``ev`` (rows of kind, time
+    offset in the period, y, v) and their number returned: (y, v, n_events).
+    """
+    L0, m, g = p[_L0], p[_M], p[_G]
+    a_st = ground_force(F, p) / m - g
+    t = 0.0
+    n = 0
+    while dt - t > 0.0:
+        rem = dt - t
+        if y < L0 or (y == L0 and v <= 0.0):
+            tau = _first_positive_root(0.5 * a_st, v, y - L0)
+            if tau <= rem and n < ev.shape[0]:
+                v = v + a_st * tau
+                y = L0
+                t += tau
+                ev[n, 0], ev[n, 1], ev[n, 2], ev[n, 3] = TAKEOFF, t, y, v
+                n += 1
+                continue
+            y = min(y + v * rem + 0.5 * a_st * rem * rem, L0)
+            v = v + a_st * rem
+            break
+        if v > 0.0:
+            tau = v / g
+            if tau <= rem and n < ev.shape[0]:
+                y = y + 0.5 * v * tau
+                v = 0.0
+                t += tau
+                ev[n, 0], ev[n, 1], ev[n, 2], ev[n, 3] = APEX, t, y, v
+                n += 1
+                continue
+        # Falling (or rising without apex in this period): time to touch-down.
+        tau = (v + math.sqrt(v * v + 2.0 * g * (y - L0))) / g
+        if tau <= rem and n < ev.shape[0]:
+            v = v - g * tau
+            y = L0
+            t += tau
+            ev[n, 0], ev[n, 1], ev[n, 2], ev[n, 3] = TOUCHDOWN, t, y, v
+            n += 1
+            continue
+        y = y + v * rem - 0.5 * g * rem * rem
+        v = v - g * rem
+        break
+    return y, v, n
+
+
+@njit(cache=True, nogil=True)
+def sampled_hops_kernel(fl, fv, genes, grid, y0, Ts, max_steps, p, apex_out, time_out):
+    """Hops with the force sampled and held every Ts, as the live lockstep loop runs them.
+
+    Step k covers [k*Ts, (k+1)*Ts); its force is the muscle law at the state at k*Ts with the
+    activation A(k*Ts - t_apex) of the most recent apex (t_apex = 0 at release). Fills apex heights
+    and times until ``apex_out`` is full or ``max_steps`` ran out; returns the number of apexes.
+    """
+    ev = np.empty((4, 4))
+    y, v = y0, 0.0
+    t_apex = 0.0
+    count = 0
+    for k in range(max_steps):
+        t_k = k * Ts
+        a = activation_at(genes, grid, t_k - t_apex)
+        F = muscle_force(fl, fv, a, y, v, p)
+        y, v, n = hold_step(y, v, F, Ts, p, ev)
+        for i in range(n):
+            if ev[i, 0] == APEX:
+                t_apex = t_k + ev[i, 1]
+                apex_out[count] = ev[i, 2]
+                time_out[count] = t_apex
+                count += 1
+                if count == apex_out.shape[0]:
+                    return count
+        if not math.isfinite(y) or y < 0.0:
+            return count
+    return count

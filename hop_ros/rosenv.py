@@ -1,0 +1,145 @@
+"""The environment every ROS process of ours runs in, and how we start and stop such processes.
+
+No rclpy import here: the suite runner, the tests and the benchmarks use it before any ROS
+library is loaded.
+
+Rules it enforces (see the README): DDS stays on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE``
+defaults to ``LOCALHOST``), every run has its own ``ROS_DOMAIN_ID`` unless the user set one, Fast
+DDS is the only RMW shipped as wheels (a stray ``RMW_IMPLEMENTATION`` makes ``rclpy.init`` exit
+the process with status 102, so it is dropped unless it names Fast DDS), and children are started
+with this interpreter so the wheels' library path travels with their bootstrap flag.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+
+FASTRTPS = 'rmw_fastrtps_cpp'
+# Domain ids whose Fast DDS ports stay valid (0..232); 0 is avoided so a user's default graph is
+# never joined by accident.
+DOMAIN_RANGE = (1, 232)
+
+
+def pick_domain_id(rng: random.Random | None = None) -> int:
+    """A random domain id in DOMAIN_RANGE (runs started side by side almost never collide)."""
+    rng = rng or random.Random()
+    return rng.randint(*DOMAIN_RANGE)
+
+
+def ros_env(domain_id: int | None = None, base: Mapping[str, str] | None = None,
+            override: bool = False) -> dict[str, str]:
+    """A copy of ``base`` (default: ``os.environ``) made safe for a ROS child process.
+
+    ``domain_id``: used when the environment has none, or always when ``override`` is true.
+    """
+    env = dict(os.environ if base is None else base)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if override or 'ROS_DOMAIN_ID' not in env:
+        env['ROS_DOMAIN_ID'] = str(pick_domain_id() if domain_id is None else int(domain_id))
+    if env.get('RMW_IMPLEMENTATION', FASTRTPS) != FASTRTPS:
+        del env['RMW_IMPLEMENTATION']
+    # Unbuffered output so a child's log lines reach us before it is stopped.
+    env.setdefault('PYTHONUNBUFFERED', '1')
+    return env
+
+
+def apply_ros_defaults(domain_id: int | None = None) -> dict[str, str]:
+    """Put ros_env()'s defaults into this process's own environment (before rclpy loads)."""
+    env = ros_env(domain_id)
+    for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID'):
+        os.environ[key] = env[key]
+    if 'RMW_IMPLEMENTATION' not in env:
+        os.environ.pop('RMW_IMPLEMENTATION', None)
+    return env
+
+
+def node_command(module: str, args: Sequence[str] = ()) -> list[str]:
+    """The command that runs ``python -m <module>`` with this interpreter."""
+    return [sys.executable, '-m', module, *args]
+
+
+def start(cmd: Sequence[str], env: Mapping[str, str], **popen_kwargs) -> subprocess.Popen:
+    """Start a child in its own process group, so it can be signalled without touching us."""
+    return subprocess.Popen(list(cmd), env=dict(env), start_new_session=True, **popen_kwargs)
+
+
+def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: float = 3.0,
+         kill_timeout: float = 3.0) -> int | None:
+    """Stop ``proc`` with SIGINT, escalating to SIGTERM then SIGKILL only if it does not exit.
+
+    Returns the exit code (None if even SIGKILL did not reap it within kill_timeout). Leftover
+    Fast DDS shared-memory files of a process that had to be killed are removed.
+    """
+    if proc.poll() is not None:
+        return proc.returncode
+    escalated = False
+    for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
+                         (signal.SIGKILL, kill_timeout)):
+        try:
+            proc.send_signal(sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(timeout)
+            break
+        except subprocess.TimeoutExpired:
+            escalated = True
+    if escalated:
+        clean_shm(proc.pid)
+    return proc.poll()
+
+
+def clean_shm(pid: int) -> int:
+    """Remove the Fast DDS shared-memory files a killed process ``pid`` left behind.
+
+    Fast DDS names its port lock files ``fastdds_<...>``; segments of a dead process are only
+    reclaimed by ``fastdds shm clean`` (which needs psutil). Only files that no running process
+    maps or holds open are removed, so live participants (ours or anybody's) are never touched.
+    """
+    removed = 0
+    mapped = _mapped_shm_files()
+    for path in glob.glob('/dev/shm/fastdds_*') + glob.glob('/dev/shm/fast_datasharing*'):
+        name = os.path.basename(path)
+        if name in mapped:
+            continue
+        try:
+            age = time.time() - os.stat(path).st_mtime
+        except FileNotFoundError:
+            continue
+        # Files of processes just starting are not yet mapped; leave anything very fresh alone.
+        if age < 2.0:
+            continue
+        try:
+            os.unlink(path)
+            removed += 1
+        except OSError:
+            pass
+    return removed
+
+
+def _mapped_shm_files() -> set[str]:
+    """Basenames of /dev/shm files that some live process maps or has open."""
+    names: set[str] = set()
+    for fd in glob.glob('/proc/[0-9]*/fd/*'):
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith('/dev/shm/'):
+            names.add(os.path.basename(target))
+    for maps in glob.glob('/proc/[0-9]*/maps'):
+        try:
+            with open(maps, encoding='utf-8', errors='replace') as fh:
+                for line in fh:
+                    if '/dev/shm/' in line:
+                        names.add(os.path.basename(line.split()[-1]))
+        except OSError:
+            continue
+    return names
