@@ -1,0 +1,276 @@
+"""The analysis node: apex return map of the running hopper, and a bag of every apex.
+
+Subscribes ``hopper/apex_event`` (sensor_msgs/JointState, name ['apex'] or ['release'],
+position [height], header.stamp = the event's sim time) and forms apex pairs (y_n, y_n+1): a
+'release' starts a new chain, so (previous apex, release) is never a pair, (release, next apex)
+is. Every new pair is published on ``analysis/pairs`` (std_msgs/Float64MultiArray, data
+[y_n, y_n+1]); once ``min_pairs`` perturbed pairs (pairs that start at a release) fall inside
+the fit window, every new pair is followed by ``analysis/return_map`` (data [n, S, yfix,
+S_stderr, r2, spread], from :func:`hop_ros.model.analysis.fit_return_map`; S_stderr is the
+confidence figure).
+
+With ``output`` set, ``hopper/apex`` and ``hopper/apex_event`` are recorded as CDR bytes into a
+rosbag2-compatible MCAP bag, closed cleanly on shutdown (SIGINT) so nothing is lost.
+
+Everything published is derived from the messages alone (heights and their order), never from
+wall time, so a replayed bag gives the same pairs and the same estimate.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterException)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+
+from hop_ros.model.analysis import fit_return_map
+
+NODE_NAME = 'analysis'
+APEX_TOPIC = 'hopper/apex'
+EVENT_TOPIC = 'hopper/apex_event'
+PAIRS_TOPIC = 'analysis/pairs'
+RETURN_MAP_TOPIC = 'analysis/return_map'
+APEX_TYPE = 'std_msgs/msg/Float64'
+EVENT_TYPE = 'sensor_msgs/msg/JointState'
+COMPRESSIONS = ('none', 'zstd', 'lz4')
+# Field order of analysis/return_map (documented so subscribers need not guess).
+RETURN_MAP_FIELDS = ('n', 'S', 'yfix', 'S_stderr', 'r2', 'spread')
+
+# Apex events are sparse (a few per second even far faster than real time), but each one
+# matters: reliable, and deep enough that a slow start of a subscriber loses nothing.
+EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE)
+# A fit over nearly collinear pairs needs a few iterations of "refit inside the window around
+# the current fixed point" to settle; three is plenty in practice (the window moves by << width).
+WINDOW_ITERATIONS = 3
+BAG_POLL_PERIOD = 0.5  # [s] wall time; only bounds how long a written apex waits in a chunk
+
+
+def _descriptor(description: str, *, read_only: bool = False, float_range=None,
+                int_range=None) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if float_range is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(float_range[0]),
+                                                     to_value=float(float_range[1]), step=0.0)]
+    if int_range is not None:
+        d.integer_range = [IntegerRange(from_value=int(int_range[0]), to_value=int(int_range[1]),
+                                        step=1)]
+    return d
+
+
+class AnalysisNode(Node):
+    """Forms apex pairs, fits the return map, and records the apexes (see module docstring)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self._output = self.declare_parameter(
+            'output', '', _descriptor(
+                "bag directory to record hopper/apex and hopper/apex_event into ('' = no "
+                'recording)', read_only=True)).value
+        self._compression = self.declare_parameter(
+            'compression', 'zstd', _descriptor(
+                f'chunk compression of the bag: {", ".join(COMPRESSIONS)}',
+                read_only=True)).value
+        self._min_pairs = self.declare_parameter(
+            'min_pairs', 4, _descriptor(
+                'perturbed pairs (pairs starting at a release) inside the fit window needed '
+                'before the return map is published', int_range=(1, 100000))).value
+        self._fit_halfwidth = self.declare_parameter(
+            'fit_halfwidth', 0.02, _descriptor(
+                'only pairs with |y_n - yfix| <= this enter the fit [m]; the return map is only '
+                'locally linear, and S is its slope at the fixed point (0 = use every pair)',
+                float_range=(0.0, 0.5))).value
+        if self._compression not in COMPRESSIONS:
+            raise InvalidParameterValueException(
+                'compression', self._compression, f'expected one of {", ".join(COMPRESSIONS)}')
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        # Pair state: the previous event of the current chain (height, is_release), or None
+        # before the first release/apex has been seen.
+        self._previous: tuple[float, bool] | None = None
+        self._y_n: list[float] = []
+        self._y_next: list[float] = []
+        self._perturbed: list[bool] = []
+        self._last_stamp_ns: int | None = None
+        self._estimate = None
+        self._ignored = 0
+
+        self._pairs_pub = self.create_publisher(Float64MultiArray, PAIRS_TOPIC, EVENT_QOS)
+        self._map_pub = self.create_publisher(Float64MultiArray, RETURN_MAP_TOPIC, EVENT_QOS)
+
+        self._bag = None
+        if self._output:
+            self._bag = _open_bag(self._output, self._compression)
+            offered = [default_qos_dict(reliable=True, depth=EVENT_QOS.depth)]
+            self._bag.add_topic(APEX_TOPIC, APEX_TYPE, offered)
+            self._bag.add_topic(EVENT_TOPIC, EVENT_TYPE, offered)
+            # Apexes are sparse: without this timer a chunk could stay open (unwritten) for a
+            # long time, and a SIGKILL would lose it.
+            self.create_timer(BAG_POLL_PERIOD, self._poll_bag)
+            # Raw subscriptions: the bag gets the exact CDR bytes that were on the wire.
+            self.create_subscription(Float64, APEX_TOPIC, self._on_raw_apex, EVENT_QOS,
+                                     raw=True)
+            self.create_subscription(JointState, EVENT_TOPIC, self._on_raw_event, EVENT_QOS,
+                                     raw=True)
+            self.get_logger().info(f'recording {APEX_TOPIC} and {EVENT_TOPIC} to '
+                                   f'{self._output}')
+        else:
+            self.create_subscription(JointState, EVENT_TOPIC, self._on_event, EVENT_QOS)
+
+    # --- parameters -------------------------------------------------------------------------
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        # Ranges and read-only flags are enforced by the descriptors before this runs; what
+        # is left is to take the new values (they apply from the next pair on).
+        for p in params:
+            if p.name == 'min_pairs':
+                self._min_pairs = int(p.value)
+            elif p.name == 'fit_halfwidth':
+                self._fit_halfwidth = float(p.value)
+        return SetParametersResult(successful=True)
+
+    # --- recording --------------------------------------------------------------------------
+    def _record(self, topic: str, data: bytes, msg_info) -> None:
+        if self._bag is None:
+            return
+        log_ns = int(self.get_clock().now().nanoseconds)
+        publish_ns = int(msg_info.get('source_timestamp') or log_ns)
+        self._bag.write(topic, bytes(data), log_ns, publish_ns)
+
+    def _poll_bag(self) -> None:
+        if self._bag is not None:
+            self._bag.poll()
+
+    def _on_raw_apex(self, data: bytes, msg_info) -> None:
+        self._record(APEX_TOPIC, data, msg_info)
+
+    def _on_raw_event(self, data: bytes, msg_info) -> None:
+        self._record(EVENT_TOPIC, data, msg_info)
+        self._on_event(deserialize_message(bytes(data), JointState))
+
+    # --- pairs and fit ----------------------------------------------------------------------
+    def _on_event(self, msg: JointState) -> None:
+        kind = msg.name[0] if len(msg.name) else ''
+        height = float(msg.position[0]) if len(msg.position) else math.nan
+        if kind not in ('apex', 'release') or not math.isfinite(height):
+            self._ignored += 1
+            self.get_logger().warning(
+                f"ignored apex event name={list(msg.name)!r} position={list(msg.position)!r}: "
+                f"expected name ['apex'] or ['release'] and one finite height",
+                throttle_duration_sec=5.0)
+            return
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._last_stamp_ns is not None and stamp_ns < self._last_stamp_ns:
+            # A sim clock that ran backwards means a new simulation: never pair across it.
+            self.get_logger().warning('apex event stamp went backwards: starting a new chain')
+            self._previous = None
+        self._last_stamp_ns = stamp_ns
+        if kind == 'release':
+            self._previous = (height, True)
+            return
+        if self._previous is not None:
+            y_n, from_release = self._previous
+            self._add_pair(y_n, height, from_release)
+        self._previous = (height, False)
+
+    def _add_pair(self, y_n: float, y_next: float, perturbed: bool) -> None:
+        self._y_n.append(y_n)
+        self._y_next.append(y_next)
+        self._perturbed.append(perturbed)
+        self._pairs_pub.publish(Float64MultiArray(data=[y_n, y_next]))
+        estimate = self.estimate()
+        if estimate is not None:
+            self._estimate = estimate
+            self._map_pub.publish(Float64MultiArray(
+                data=[float(getattr(estimate, f)) for f in RETURN_MAP_FIELDS]))
+
+    def estimate(self):
+        """The current fit, or None while fewer than min_pairs perturbed pairs are in window."""
+        x = np.asarray(self._y_n)
+        y = np.asarray(self._y_next)
+        perturbed = np.asarray(self._perturbed, dtype=bool)
+        if int(perturbed.sum()) < self._min_pairs:
+            return None
+        est = fit_return_map(x, y)
+        if self._fit_halfwidth > 0.0:
+            for _ in range(WINDOW_ITERATIONS):
+                if not math.isfinite(est.yfix):
+                    return None
+                inside = np.abs(x - est.yfix) <= self._fit_halfwidth
+                if int((inside & perturbed).sum()) < self._min_pairs or inside.sum() < 3:
+                    return None
+                est = fit_return_map(x[inside], y[inside])
+        if not (math.isfinite(est.S) and math.isfinite(est.yfix)):
+            return None
+        return est
+
+    @property
+    def pairs(self) -> list[tuple[float, float]]:
+        return list(zip(self._y_n, self._y_next))
+
+    def destroy_node(self) -> None:
+        # Close the bag first: a bag is only complete (summary, metadata.yaml) once closed.
+        self.close_bag()
+        super().destroy_node()
+
+    def close_bag(self) -> None:
+        bag, self._bag = self._bag, None
+        if bag is not None:
+            bag.close()
+            self.get_logger().info(f'bag closed: {self._output}')
+
+
+def _open_bag(path: str, compression: str):
+    # Imported here: the bag package (mcap) is only needed when recording.
+    from hop_ros.bag.writer import BagWriter
+
+    return BagWriter(path, compression=compression)
+
+
+def default_qos_dict(**kwargs) -> dict:
+    from hop_ros.bag.metadata import default_qos_dict as qos
+
+    return qos(**kwargs)
+
+
+def main(args=None) -> int:
+    # rclpy.init installs the SIGINT handler: Ctrl-C shuts the context down, spin returns, and
+    # the finally block closes the bag.
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = AnalysisNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (InvalidParameterValueException, InvalidParameterTypeException,
+            ParameterException) as exc:
+        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
+        status = 2
+    except Exception as exc:  # noqa: BLE001 - user errors (e.g. a bag that exists) in one line
+        from hop_ros.bag.errors import BagError
+        if not isinstance(exc, BagError):
+            raise
+        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())
