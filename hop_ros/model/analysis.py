@@ -76,3 +76,215 @@ def fit_return_map(y_n, y_next) -> ReturnMapEstimate:
     stderr = math.sqrt(ss_res / (n - 2) / sxx) if n > 2 else nan
     yfix = intercept / (1.0 - S) if S != 1.0 else nan
     return ReturnMapEstimate(n, S, float(yfix), stderr, r2, spread)
+
+
+# --- the offline analysis of a pattern -------------------------------------------------------
+
+IDENTITY_TOL = 1e-9     # |y1 - y0| below this on the whole grid: the map is the identity
+
+
+def return_map(fl: str, fv: str, genes, y0s, params: Params | None = None, *,
+               grid_step: float = GRID_STEP, control_period: float | None = None):
+    """y1 for each release height (nan where the cycle fails)."""
+    res = simulate_cycles(fl, fv, genes, np.asarray(y0s, dtype=float), params,
+                          grid_step=grid_step, control_period=control_period)
+    return np.where(res.ok, res.y1, np.nan)
+
+
+@dataclass(frozen=True)
+class FixedPoint:
+    y: float
+    S: float
+    stable: bool
+
+    def to_dict(self) -> dict:
+        return {'y': self.y, 'S': self.S, 'stable': self.stable}
+
+
+def slope(fl, fv, genes, y, params=None, *, grid_step=GRID_STEP, control_period=None,
+          step=None) -> float:
+    """S = dy1/dy0 at y by central difference (step 1e-5 m, or 1e-3 m for the sampled map,
+    which is only piecewise smooth)."""
+    h = step if step is not None else (SLOPE_STEP if control_period is None else 1e-3)
+    y1 = return_map(fl, fv, genes, [y - h, y + h], params, grid_step=grid_step,
+                    control_period=control_period)
+    return float((y1[1] - y1[0]) / (2 * h))
+
+
+def fixed_points(fl: str, fv: str, genes, params: Params | None = None, *,
+                 grid_step: float = GRID_STEP, control_period: float | None = None,
+                 lo: float = FIXED_POINT_RANGE[0], hi: float = FIXED_POINT_RANGE[1],
+                 resolution: float = 1e-3, release_height: float | None = None
+                 ) -> tuple[list[FixedPoint], bool]:
+    """All fixed points y1(y) = y in [lo, hi], with S at each, and whether the map is the identity.
+
+    Sign changes of y1(y) - y on a grid of ``resolution`` are refined with brentq. A map that is
+    the identity (the conservative Fv-constant models under constant activation) has every height
+    as a fixed point; it is reported as identity=True with the single point ``release_height``
+    (the height the pattern was optimised for) and S = 1.
+    """
+    ys = np.arange(lo + resolution / 2, hi, resolution)
+    g = return_map(fl, fv, genes, ys, params, grid_step=grid_step,
+                   control_period=control_period) - ys
+    if np.all(np.isfinite(g)) and np.max(np.abs(g)) < IDENTITY_TOL:
+        y = float(release_height if release_height is not None else ys[len(ys) // 2])
+        return [FixedPoint(y, 1.0, False)], True
+
+    def gap(y: float) -> float:
+        return float(return_map(fl, fv, genes, [y], params, grid_step=grid_step,
+                                control_period=control_period)[0] - y)
+
+    points = []
+    for i in range(len(ys) - 1):
+        a, b = g[i], g[i + 1]
+        if not (np.isfinite(a) and np.isfinite(b)):
+            continue
+        # Where the map is locally the identity (|y1 - y0| at rounding level) sign changes are
+        # noise, not fixed points.
+        if max(abs(a), abs(b)) < IDENTITY_TOL:
+            continue
+        if a * b < 0.0:
+            y = float(brentq(gap, ys[i], ys[i + 1], xtol=1e-13, rtol=1e-14))
+        else:
+            continue
+        S = slope(fl, fv, genes, y, params, grid_step=grid_step, control_period=control_period)
+        points.append(FixedPoint(y, S, bool(abs(S) < 1.0)))
+    return points, False
+
+
+def iterate_map(fl: str, fv: str, genes, y0s, params: Params | None = None, *,
+                grid_step: float = GRID_STEP, control_period: float | None = None,
+                iterations: int = 400, tol: float = 1e-9):
+    """Iterate the apex map from each release height; returns (final heights, converged mask).
+
+    Converged: the last step moved less than ``tol`` (a fixed point reached) and no cycle failed.
+    """
+    y = np.asarray(y0s, dtype=float).copy()
+    alive = np.ones(y.shape, dtype=bool)
+    moved = np.full(y.shape, np.inf)
+    for _ in range(iterations):
+        idx = np.flatnonzero(alive & (moved >= tol))
+        if idx.size == 0:
+            break
+        y1 = return_map(fl, fv, genes, y[idx], params, grid_step=grid_step,
+                        control_period=control_period)
+        bad = ~np.isfinite(y1)
+        alive[idx[bad]] = False
+        good = idx[~bad]
+        moved[good] = np.abs(y1[~bad] - y[good])
+        y[good] = y1[~bad]
+    converged = alive & (moved < tol)
+    return y, converged
+
+
+def cel(fl: str, fv: str, genes, y0: float, params: Params | None = None, *,
+        grid_step: float = GRID_STEP, substeps: int = 200) -> float:
+    """Elasticity coefficient CEL = 1 - D / (Dmax / 2) of the stance from y0 (MODEL.md, eq. 6).
+
+    D is the sum of the absolute lobe areas of the force-compression loop: the integral over
+    compression x of |F_compression(x) - F_extension(x)|; Dmax = max F * max x.
+    """
+    params = params or Params()
+    status, tr = trajectory(fl, fv, genes, y0, params, grid_step=grid_step, substeps=substeps)
+    if status != 0 or tr['y'].size < 4:
+        return math.nan
+    x = params.L0 - tr['y']
+    F = tr['F']
+    bottom = int(np.argmax(x))
+    xmax = float(x[bottom])
+    if xmax <= 0:
+        return math.nan
+    xc, Fc = x[:bottom + 1], F[:bottom + 1]
+    xe, Fe = x[bottom:][::-1], F[bottom:][::-1]
+    grid = np.linspace(0.0, xmax, 4001)
+    # np.interp needs increasing abscissae; a branch is monotone except for rounding near ends.
+    fc = np.interp(grid, np.maximum.accumulate(xc), Fc)
+    fe = np.interp(grid, np.maximum.accumulate(xe), Fe)
+    D = float(np.trapezoid(np.abs(fc - fe), grid))
+    Dmax = float(F.max()) * xmax
+    return 1.0 - D / (Dmax / 2.0)
+
+
+@dataclass
+class PatternAnalysis:
+    """What `hop-ros analyze` reports for one pattern on one model."""
+
+    fl: str
+    fv: str
+    yfix: float
+    S: float
+    CEL: float
+    f: float
+    P: float
+    stable: bool
+    identity: bool
+    fixed_points: list[FixedPoint]
+    converges_from: dict
+    return_map: dict
+
+    def to_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in ('fl', 'fv', 'yfix', 'S', 'CEL', 'f', 'P', 'stable',
+                                           'identity')}
+        d['fixed_points'] = [p.to_dict() for p in self.fixed_points]
+        d['converges_from'] = self.converges_from
+        d['return_map'] = self.return_map
+        return {k: _json_float(v) for k, v in d.items()}
+
+
+def _json_float(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def analyze_pattern(fl: str, fv: str, genes, release_height: float,
+                    params: Params | None = None, *, grid_step: float = GRID_STEP,
+                    control_period: float | None = None, map_points: int = 20) -> PatternAnalysis:
+    """Return map over 1.01 ... 1.20 m, all fixed points in 1.0 ... 1.3 m with S, and CEL, f, P
+    and convergence at the primary fixed point.
+
+    The primary fixed point is the one the iterated map reaches from the pattern's release height
+    (the periodic hop the pattern was optimised for); if it reaches none, the fixed point nearest
+    the release height. Convergence is checked from every release height of the return map.
+    """
+    params = params or Params()
+    genes = np.asarray(genes, dtype=float)
+    kw = dict(grid_step=grid_step, control_period=control_period)
+    y0s = np.round(np.linspace(*RETURN_MAP_RANGE, map_points), 6)
+    y1s = return_map(fl, fv, genes, y0s, params, **kw)
+    points, identity = fixed_points(fl, fv, genes, params, release_height=release_height, **kw)
+    finals, conv = iterate_map(fl, fv, genes, y0s, params, **kw)
+    stable_pts = [p for p in points if p.stable]
+
+    def reaches_stable(y_final: float, ok: bool) -> bool:
+        return ok and any(abs(y_final - p.y) < 1e-6 for p in stable_pts)
+
+    to_stable = [reaches_stable(y, ok) for y, ok in zip(finals, conv)]
+    primary = None
+    if identity:
+        primary = points[0]
+    else:
+        (y_start,), (ok_start,) = iterate_map(fl, fv, genes, [release_height], params, **kw)
+        hits = [p for p in points if ok_start and abs(p.y - y_start) < 1e-6]
+        if hits:
+            primary = hits[0]
+        elif points:
+            primary = min(points, key=lambda p: abs(p.y - release_height))
+    if primary is None:
+        yfix = S = CEL = f = P = math.nan
+        stable = False
+    else:
+        yfix, S, stable = primary.y, primary.S, primary.stable
+        res = simulate_cycles(fl, fv, genes, yfix, params, grid_step=grid_step)
+        T = float(res.T[0])
+        f = 1.0 / T
+        P = float(performance(res.y1[0], T, params))
+        CEL = cel(fl, fv, genes, yfix, params, grid_step=grid_step)
+    return PatternAnalysis(
+        fl=fl, fv=fv, yfix=yfix, S=S, CEL=CEL, f=f, P=P, stable=stable, identity=identity,
+        fixed_points=points,
+        converges_from={'heights': [float(y) for y in y0s],
+                        'converged': [bool(c) for c in to_stable],
+                        'all': bool(all(to_stable)),
+                        'limits': [_json_float(float(y)) for y in finals]},
+        return_map={'y0': [float(y) for y in y0s], 'y1': [_json_float(float(y)) for y in y1s]})

@@ -266,3 +266,52 @@ def sampled_hops_kernel(fl, fv, genes, grid, y0, Ts, max_steps, p, apex_out, tim
         if not math.isfinite(y) or y < 0.0:
             return count
     return count
+
+
+def reference_cycle(fl: str, fv: str, genes, y0: float, params=None, *, grid_step: float = 0.025,
+                    rtol: float = 1e-10, atol: float = 1e-12, method: str = 'DOP853',
+                    max_stance: float = 2.0) -> tuple[int, float, float]:
+    """One cycle with scipy's solve_ivp and its event location: the independent baseline.
+
+    Plain and slow on purpose (a Python right-hand side, one solver call per cycle); the tests and
+    the benchmark check the compiled kernel against it. Returns (status, y1, T).
+    """
+    from scipy.integrate import solve_ivp
+
+    from hop_ros.model.muscle import model_codes
+    from hop_ros.model.params import Params
+
+    params = params or Params()
+    fl_code, fv_code = model_codes(fl, fv)
+    p = params.as_array()
+    genes = np.ascontiguousarray(np.asarray(genes, dtype=np.float64))
+    L0, m, g = params.L0, params.m, params.g
+    if not (y0 >= L0):
+        return BAD_INPUT, math.nan, math.nan
+    t_td = math.sqrt(2.0 * (y0 - L0) / g)
+
+    def rhs(t, s):
+        return (s[1], stance_accel(fl_code, fv_code, genes, grid_step, t, s[0], s[1], p))
+
+    def takeoff(t, s):
+        return s[0] - L0
+    takeoff.terminal = True
+    takeoff.direction = 1.0
+
+    # Integrate between activation grid points so no step straddles a kink of A(t).
+    t, state = t_td, np.array([L0, -g * t_td])
+    edges = [t_td] + [i * grid_step for i in range(int(t_td / grid_step) + 1, len(genes))]
+    edges.append(t_td + max_stance)
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b <= a:
+            continue
+        sol = solve_ivp(rhs, (a, b), state, method=method, rtol=rtol, atol=atol,
+                        events=takeoff, max_step=1e-3)
+        if sol.t_events[0].size and sol.t_events[0][0] > a + 1e-12:
+            t_to = float(sol.t_events[0][0])
+            v_to = float(sol.y_events[0][0][1])
+            return OK, L0 + v_to * v_to / (2.0 * g), t_to + v_to / g
+        state = sol.y[:, -1]
+        if state[0] < 0.5:
+            return COLLAPSE, math.nan, math.nan
+    return NO_TAKEOFF, math.nan, math.nan

@@ -1,0 +1,20 @@
+# Activation pattern for M[linear,hill]: genes on a 25 ms grid from the apex, linearly interpolated.
+fl: linear
+fv: hill
+grid_step: 0.025
+activation: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0,
+  1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
+  1.0, 1.0]
+release_height: 1.051263295079281
+provenance:
+  method: genetic algorithm (Haeufle et al. 2010, appendix A)
+  seed: 0
+  seeds_tried: [0, 1, 2]
+  fitness_of_each_run: [1.051263, 1.051263, 1.050262]
+  population: 200
+  generations: 100
+  fitness: 1.051263295
+  y0: 1.051263295
+  y1: 1.051263295
+  T: 0.498424281
+  unconstrained_genes: held at the nearest gene used in stance

@@ -1,0 +1,20 @@
+# Activation pattern for M[linear,linear]: genes on a 25 ms grid from the apex, linearly interpolated.
+fl: linear
+fv: linear
+grid_step: 0.025
+activation: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.25, 0.0, 0.75, 1.0, 1.0, 1.0, 1.0, 1.0,
+  1.0, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75,
+  0.75, 0.75, 0.75, 0.75]
+release_height: 1.083899028575506
+provenance:
+  method: genetic algorithm (Haeufle et al. 2010, appendix A)
+  seed: 2
+  seeds_tried: [0, 1, 2]
+  fitness_of_each_run: [1.083899, 1.083936, 1.083936]
+  population: 200
+  generations: 100
+  fitness: 1.083935679
+  y0: 1.083899029
+  y1: 1.084426341
+  T: 0.500226231
+  unconstrained_genes: held at the nearest gene used in stance

@@ -1,0 +1,179 @@
+"""`hop-ros`: optimise patterns, analyse them, reproduce the paper, run the ROS suite, bags.
+
+Argument parsing and printing only; the work is done in hop_ros.model, hop_ros.reproduce,
+hop_ros.suite and hop_ros.bag. A user error is one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from hop_ros.model.errors import ModelInputError
+from hop_ros.model.muscle import LAWS
+
+EXIT_USAGE = 2
+
+
+class CliError(Exception):
+    """A user error to print as one line and exit 2."""
+
+
+def _law(value: str) -> str:
+    if value not in LAWS:
+        raise argparse.ArgumentTypeError(f'{value!r}: expected one of {", ".join(LAWS)}')
+    return value
+
+
+def _height(value: str) -> float:
+    try:
+        y = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{value!r}: expected a number in [1.0, 1.5] m') from None
+    if not (math.isfinite(y) and 1.0 <= y <= 1.5):
+        raise argparse.ArgumentTypeError(f'{value!r}: expected a number in [1.0, 1.5] m')
+    return y
+
+
+def _cmd_optimize(args) -> int:
+    from hop_ros.model.activation import save_pattern
+    from hop_ros.model.ga import GAConfig, optimize_pattern
+    from hop_ros.model.params import load_params
+
+    params = load_params(args.params) if args.params else None
+    cfg = GAConfig(population=args.population, generations=args.generations)
+    pat = optimize_pattern(args.fl, args.fv, seed=args.seed, repetitions=args.repetitions,
+                           params=params, config=cfg, progress=None if args.progress else False)
+    save_pattern(pat, args.out)
+    prov = pat.provenance
+    print(f'M[{args.fl},{args.fv}]: P = {prov["fitness"]:.6f}, y0 = {prov["y0"]:.6f} m, '
+          f'T = {prov["T"]:.4f} s (seed {prov["seed"]}) -> {args.out}')
+    return 0
+
+
+def _cmd_analyze(args) -> int:
+    from hop_ros.model.activation import load_pattern
+    from hop_ros.model.analysis import analyze_pattern
+    from hop_ros.model.params import load_params
+
+    pat = load_pattern(args.file)
+    params = load_params(args.params) if args.params else None
+    fl, fv = args.fl or pat.fl, args.fv or pat.fv
+    release = args.release_height if args.release_height is not None else pat.release_height
+    result = analyze_pattern(fl, fv, pat.genes, release, params, grid_step=pat.grid_step,
+                             control_period=args.control_period)
+    d = result.to_dict()
+    if args.json:
+        print(json.dumps(d, indent=2))
+    else:
+        print(f'M[{fl},{fv}] pattern {args.file}')
+        for name in ('yfix', 'S', 'CEL', 'f', 'P'):
+            v = d[name]
+            print(f'  {name:<5} {v:.4f}' if v is not None else f'  {name:<5} -')
+        print(f'  fixed points: ' + ', '.join(
+            f'{p["y"]:.4f} m (S = {p["S"]:.3f})' for p in d['fixed_points']) or '  none')
+        conv = d['converges_from']
+        print(f'  converges from every release height {conv["heights"][0]:.2f} ... '
+              f'{conv["heights"][-1]:.2f} m: {"yes" if conv["all"] else "no"}')
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from hop_ros.reproduce import format_tables, reproduce
+
+    rep = reproduce(optimize=args.optimize, seed=args.seed, repetitions=args.repetitions,
+                    progress=None if args.progress else False,
+                    save_dir=Path(args.save_patterns) if args.save_patterns else None)
+    print(format_tables(rep))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(rep.to_dict(), indent=2), encoding='utf-8')
+        print(f'JSON: {args.json}')
+    if args.figures:
+        from hop_ros.figures import all_figures
+        paths = all_figures(rep, Path(args.figures))
+        print('figures: ' + ', '.join(str(p) for p in paths))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='hop-ros', description='Hopping on an inverse Hill-type muscle '
+        '(Haeufle, Grimmer & Seyfarth 2010): GA patterns, return maps, the ROS 2 suite.')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    p = sub.add_parser('optimize', help='find an optimal activation pattern with the GA')
+    p.add_argument('--fl', type=_law, required=True, help='force-length law')
+    p.add_argument('--fv', type=_law, required=True, help='force-velocity law')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--repetitions', type=int, default=1, help='GA runs (seeds seed, seed+1, ...)')
+    p.add_argument('--population', type=int, default=200)
+    p.add_argument('--generations', type=int, default=100)
+    p.add_argument('--params', help='parameter YAML (default: config/params.yaml)')
+    p.add_argument('--progress', action='store_true', help='show a progress bar even if not a tty')
+    p.add_argument('--out', required=True, help='pattern file to write')
+    p.set_defaults(func=_cmd_optimize)
+
+    p = sub.add_parser('analyze', help='return map, fixed points, S, CEL, f, P of a pattern')
+    p.add_argument('file', help='pattern file (config/patterns/<fl>_<fv>.yaml format)')
+    p.add_argument('--fl', type=_law, help='apply the pattern to this Fl (default: the file\'s)')
+    p.add_argument('--fv', type=_law, help='apply the pattern to this Fv (default: the file\'s)')
+    p.add_argument('--release-height', type=_height, help='override the file\'s release height')
+    p.add_argument('--control-period', type=float,
+                   help='analyse the sampled-control model (force held over this period, s)')
+    p.add_argument('--params', help='parameter YAML (default: config/params.yaml)')
+    p.add_argument('--json', action='store_true', help='print JSON')
+    p.set_defaults(func=_cmd_analyze)
+
+    p = sub.add_parser('reproduce', help='Tables 2 and 3 beside the paper\'s, and Figures 2-5')
+    p.add_argument('--optimize', action='store_true',
+                   help='re-run the GA (3 repetitions per model, best kept) instead of using the '
+                        'committed patterns')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--repetitions', type=int, default=3)
+    p.add_argument('--save-patterns', help='with --optimize: write the patterns to this directory')
+    p.add_argument('--json', help='write the results as JSON to this file')
+    p.add_argument('--figures', help='write PNG figures to this directory')
+    p.add_argument('--progress', action='store_true')
+    p.set_defaults(func=_cmd_reproduce)
+
+    for module in ('hop_ros.suite', 'hop_ros.bag.cli'):
+        _register(module, sub)
+    return parser
+
+
+def _register(module: str, sub) -> None:
+    import importlib
+
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name and module.startswith(exc.name):
+            return  # that part of the package is not installed
+        raise
+    mod.register(sub)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ModelInputError, CliError) as exc:
+        print(f'hop-ros: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print('hop-ros: interrupted', file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - user errors from other layers carry their own type
+        if exc.__class__.__name__ == 'BagError':
+            print(f'hop-ros: error: {exc}', file=sys.stderr)
+            return EXIT_USAGE
+        raise
+
+
+if __name__ == '__main__':
+    sys.exit(main())

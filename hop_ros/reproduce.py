@@ -1,0 +1,112 @@
+"""Tables 2 and 3 of the paper from our patterns, side by side with the published values."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from hop_ros.model.activation import Pattern, load_pattern, save_pattern
+from hop_ros.model.analysis import PatternAnalysis, analyze_pattern
+from hop_ros.model.ga import mean_pattern, optimize_pattern
+from hop_ros.model.muscle import LAWS
+from hop_ros.model.params import Params
+from hop_ros.paths import config_dir, pattern_path
+
+MODELS = [(fl, fv) for fl in LAWS for fv in LAWS]
+MEAN_PATTERN_FILE = 'mean.yaml'
+
+
+def key(fl: str, fv: str) -> str:
+    return f'{fl},{fv}'
+
+
+def paper_tables() -> dict:
+    import yaml
+
+    data = yaml.safe_load((config_dir() / 'paper_tables.yaml').read_text(encoding='utf-8'))
+    return {'table2': data['table2_optimal_activation'],
+            'table3': data['table3_mean_activation']}
+
+
+@dataclass
+class Reproduction:
+    patterns: dict[str, Pattern]
+    mean: Pattern
+    table2: dict[str, PatternAnalysis]
+    table3: dict[str, PatternAnalysis]
+
+    def to_dict(self) -> dict:
+        return {'table2': {k: a.to_dict() for k, a in self.table2.items()},
+                'table3': {k: a.to_dict() for k, a in self.table3.items()},
+                'mean_pattern': self.mean.to_dict()}
+
+
+def optimal_patterns(optimize: bool = False, seed: int = 0, repetitions: int = 3,
+                     params: Params | None = None, progress: bool | None = None,
+                     save_dir: Path | None = None) -> dict[str, Pattern]:
+    """The nine optimal patterns: committed ones, or re-optimised (best of ``repetitions``)."""
+    patterns = {}
+    for fl, fv in MODELS:
+        if optimize:
+            pat = optimize_pattern(fl, fv, seed=seed, repetitions=repetitions, params=params,
+                                   progress=progress)
+            if save_dir is not None:
+                save_pattern(pat, Path(save_dir) / f'{fl}_{fv}.yaml')
+        else:
+            pat = load_pattern(pattern_path(fl, fv))
+        patterns[key(fl, fv)] = pat
+    return patterns
+
+
+def the_mean_pattern(patterns: dict[str, Pattern]) -> Pattern:
+    """Section 3.3: the mean of the six optimal patterns of the Fv-linear/Hill models."""
+    six = [patterns[key(fl, fv)] for fl, fv in MODELS if fv != 'constant']
+    return mean_pattern(six)
+
+
+def reproduce(optimize: bool = False, seed: int = 0, repetitions: int = 3,
+              params: Params | None = None, progress: bool | None = None,
+              save_dir: Path | None = None) -> Reproduction:
+    params = params or Params()
+    patterns = optimal_patterns(optimize, seed, repetitions, params, progress, save_dir)
+    mean = the_mean_pattern(patterns)
+    if save_dir is not None:
+        save_pattern(mean, Path(save_dir) / MEAN_PATTERN_FILE)
+    table2 = {k: analyze_pattern(p.fl, p.fv, p.genes, p.release_height, params,
+                                 grid_step=p.grid_step) for k, p in patterns.items()}
+    table3 = {key(fl, fv): analyze_pattern(fl, fv, mean.genes, mean.release_height, params,
+                                           grid_step=mean.grid_step) for fl, fv in MODELS}
+    return Reproduction(patterns, mean, table2, table3)
+
+
+def _fmt(x, spec: str) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return '-'
+    return format(x, spec)
+
+
+def format_tables(rep: Reproduction) -> str:
+    """Both tables as text, ours beside the paper's (ours / paper)."""
+    paper = paper_tables()
+    lines = []
+    cols = ('yfix', '.3f'), ('S', '.2f'), ('CEL', '.3f'), ('f', '.2f'), ('P', '.3f')
+    for name, ours, theirs, title in (
+            ('table2', rep.table2, paper['table2'], 'Table 2: optimal activation'),
+            ('table3', rep.table3, paper['table3'], 'Table 3: mean activation')):
+        lines.append(f'{title}   (each cell: ours / paper)')
+        header = f'{"model":<20}' + ''.join(f'{c:>17}' for c, _ in cols) + '   stable  converges'
+        lines.append(header)
+        for k, a in ours.items():
+            p = theirs.get(k, {})
+            cells = []
+            for c, spec in cols:
+                mine = getattr(a, c)
+                cells.append(f'{_fmt(mine, spec) + " / " + _fmt(p.get(c), spec):>17}')
+            pub_stable = p.get('stable', p.get('S') is not None and abs(p.get('S', 2)) < 1)
+            stable = f'{"yes" if a.stable else "no"}/{"yes" if pub_stable else "no"}'
+            conv = 'all' if a.converges_from['all'] else \
+                f'{sum(a.converges_from["converged"])}/{len(a.converges_from["converged"])}'
+            lines.append(f'{"M[" + k + "]":<20}' + ''.join(cells) + f'   {stable:>7}  {conv:>9}')
+        lines.append('')
+    return '\n'.join(lines)
