@@ -22,6 +22,13 @@ class CliError(Exception):
     """A user error to print as one line and exit 2."""
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Usage errors as a single line (no usage dump): the line names the value and the range."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see --help)\n')
+
+
 def _law(value: str) -> str:
     if value not in LAWS:
         raise argparse.ArgumentTypeError(f'{value!r}: expected one of {", ".join(LAWS)}')
@@ -44,7 +51,7 @@ def _cmd_optimize(args) -> int:
     from hop_ros.model.params import load_params
 
     params = load_params(args.params) if args.params else None
-    cfg = GAConfig(population=args.population, generations=args.generations)
+    cfg = GAConfig.with_population(args.population, args.generations)
     pat = optimize_pattern(args.fl, args.fv, seed=args.seed, repetitions=args.repetitions,
                            params=params, config=cfg, progress=None if args.progress else False)
     save_pattern(pat, args.out)
@@ -100,7 +107,7 @@ def _cmd_reproduce(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog='hop-ros', description='Hopping on an inverse Hill-type muscle '
         '(Haeufle, Grimmer & Seyfarth 2010): GA patterns, return maps, the ROS 2 suite.')
     sub = parser.add_subparsers(dest='command', required=True)

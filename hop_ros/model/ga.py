@@ -44,6 +44,24 @@ class GAConfig:
     grid_step: float = GRID_STEP
     y0_initial: float = Y0_INITIAL
 
+    def __post_init__(self) -> None:
+        from hop_ros.model.errors import ModelInputError
+
+        if self.population < 4 or self.generations < 1:
+            raise ModelInputError(f'population={self.population}, generations='
+                                  f'{self.generations}: expected population >= 4 and '
+                                  f'generations >= 1')
+        if not (1 <= self.elite and self.elite + self.recombined <= self.population):
+            raise ModelInputError(f'elite={self.elite}, recombined={self.recombined}: expected '
+                                  f'1 <= elite and elite + recombined <= population '
+                                  f'({self.population})')
+
+    @classmethod
+    def with_population(cls, population: int, generations: int = 100) -> 'GAConfig':
+        """Appendix A's proportions (50 % kept, 25 % recombined, 25 % mutated) at any size."""
+        return cls(population=population, generations=generations, elite=population // 2,
+                   recombined=population // 4)
+
     @property
     def mutated(self) -> int:
         return self.population - self.elite - self.recombined
