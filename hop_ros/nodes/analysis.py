@@ -127,6 +127,10 @@ class AnalysisNode(Node):
                                    f'{self._output}')
         else:
             self.create_subscription(JointState, EVENT_TOPIC, self._on_event, EVENT_QOS)
+        self.get_logger().info(
+            f'ready: pairs from {EVENT_TOPIC}, min_pairs={self._min_pairs}, '
+            f'fit_halfwidth={self._fit_halfwidth:g} m, '
+            f'recording={self._output or "off"}')
 
     # --- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:
@@ -140,22 +144,24 @@ class AnalysisNode(Node):
         return SetParametersResult(successful=True)
 
     # --- recording --------------------------------------------------------------------------
-    def _record(self, topic: str, data: bytes, msg_info) -> None:
+    def _record(self, topic: str, data: bytes) -> None:
         if self._bag is None:
             return
-        log_ns = int(self.get_clock().now().nanoseconds)
-        publish_ns = int(msg_info.get('source_timestamp') or log_ns)
-        self._bag.write(topic, bytes(data), log_ns, publish_ns)
+        # Log time = reception on this node's clock, as rosbag2 does. Publish time is left to
+        # the writer (the header stamp where the type has one): a (msg, MessageInfo) callback
+        # would carry the source timestamp, but the EventsExecutor (used when composed) fails
+        # on two-argument callbacks ("SystemError: null argument to internal routine").
+        self._bag.write(topic, bytes(data), int(self.get_clock().now().nanoseconds))
 
     def _poll_bag(self) -> None:
         if self._bag is not None:
             self._bag.poll()
 
-    def _on_raw_apex(self, data: bytes, msg_info) -> None:
-        self._record(APEX_TOPIC, data, msg_info)
+    def _on_raw_apex(self, data: bytes) -> None:
+        self._record(APEX_TOPIC, data)
 
-    def _on_raw_event(self, data: bytes, msg_info) -> None:
-        self._record(EVENT_TOPIC, data, msg_info)
+    def _on_raw_event(self, data: bytes) -> None:
+        self._record(EVENT_TOPIC, data)
         self._on_event(deserialize_message(bytes(data), JointState))
 
     # --- pairs and fit ----------------------------------------------------------------------
@@ -243,6 +249,20 @@ def default_qos_dict(**kwargs) -> dict:
     return qos(**kwargs)
 
 
+def spin_until_shutdown(executor, context=None, period: float = 0.25) -> None:
+    """Spin until the context is shut down (Ctrl-C), in slices of ``period`` seconds.
+
+    Why not ``executor.spin()``: the EventsExecutor's spin() (rclpy 9.1, Kilted) never notices
+    that SIGINT shut the context down and keeps the process alive; a bounded
+    spin_until_future_complete returns to Python, where the interrupt is raised.
+    """
+    from rclpy.task import Future
+
+    never = Future()
+    while rclpy.ok(context=context):
+        executor.spin_until_future_complete(never, timeout_sec=period)
+
+
 def main(args=None) -> int:
     # rclpy.init installs the SIGINT handler: Ctrl-C shuts the context down, spin returns, and
     # the finally block closes the bag.
@@ -251,7 +271,11 @@ def main(args=None) -> int:
     status = 0
     try:
         node = AnalysisNode()
-        rclpy.spin(node)
+        # The EventsExecutor, as the other nodes' main() use: it drains DDS fastest here.
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+        executor.add_node(node)
+        spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (InvalidParameterValueException, InvalidParameterTypeException,
