@@ -1,0 +1,241 @@
+"""activation_pattern: replays an activation pattern, restarted at every apex, on the sim clock.
+
+A(t) = :func:`hop_ros.model.activation.activation_at` (genes, grid_step, t - t_apex), t the
+simulation time of a step (from the ``hopper/state`` stamps, never the wall clock) and t_apex the
+exact time of the latest apex or release. Each step's value is published, stamped with the
+simulation time of the step it is meant for, on ``muscle/activation_stamped`` (JointState,
+position [A]) -- what the actuator's ``activation_sync`` pairs with the state of that step -- and
+on ``muscle/activation`` (std_msgs/Float64) whenever it changes (a level signal).
+
+Staying off the lockstep critical path: the value for step k+1 is published as soon as
+``hopper/state`` k arrives, i.e. a whole simulator -> actuator -> simulator round trip before the
+actuator needs it. An apex inside step k moves t_apex for step k+1 before the simulator has
+announced it, so the node runs the simulator's own closed-form step,
+:func:`hop_ros.model.hopper.hold_step`, from state k: in flight the motion up to the apex does
+not depend on the force, so this gives the simulator's apex time bit for bit (physics parameters
+from ``params_file``, as the simulator's). The simulator's ``hopper/apex_event`` confirms each
+apex; an unpredicted one (mismatched parameters, or an apex after a take-off within one step,
+i.e. a hop below g*Ts^2/2) is adopted with a warning. Ts is inferred from the state stamps.
+
+Fallbacks: a state whose step has no value yet (the first two steps, this node joining late)
+gets one at once; a ``release`` event (reset) re-publishes the value for its step. Both concern
+flight steps, where the activation has no physical effect (no ground force in flight).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from hop_ros.model.activation import Pattern, activation_at, load_pattern
+from hop_ros.model.errors import ModelInputError
+from hop_ros.model.hopper import APEX, hold_step
+from hop_ros.model.muscle import LAWS
+from hop_ros.model.params import load_params
+from hop_ros.nodes.common import (ACTIVATION_JOINT, ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
+                                  APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC,
+                                  HOPPER_JOINT, RELEASE_EVENT, STATE_QOS, STATE_TOPIC,
+                                  StartupError, changed_values, choice_error, declare_string,
+                                  stamp_ns)
+from hop_ros.paths import pattern_path
+
+KEEP = 16           # published values remembered (steps)
+_L0 = 0             # index of L0 in Params.as_array()
+KEEP_EVENTS = 8     # apex/release times remembered
+MATCH_NS = 2        # an announced apex within this of a predicted one is the same apex [ns]
+
+
+class ActivationPatternNode(Node):
+
+    def __init__(self, **kwargs):
+        super().__init__('activation_pattern', **kwargs)
+        self._fl = declare_string(self, 'fl_model', 'hill',
+                                  'Fl of the committed pattern used when pattern_file is empty.',
+                                  choices=LAWS)
+        self._fv = declare_string(self, 'fv_model', 'hill',
+                                  'Fv of the committed pattern used when pattern_file is empty.',
+                                  choices=LAWS)
+        path = declare_string(self, 'pattern_file', '',
+                              'Pattern YAML to replay; empty = the committed GA-optimal pattern '
+                              'config/patterns/<fl_model>_<fv_model>.yaml.')
+        params_file = declare_string(
+            self, 'params_file', '',
+            "Model parameter YAML, the simulator's (for the apex prediction); empty = the "
+            "package's config/params.yaml.", read_only=True)
+        try:
+            self._pattern = self._load(path, self._fl, self._fv)
+            self._p = load_params(params_file or None).as_array()
+        except ModelInputError as exc:
+            raise StartupError(str(exc)) from None
+        self._genes = self._pattern.genes
+        self._ev = np.empty((4, 4))
+        hold_step(1.1, 0.0, 0.0, 1e-3, self._p, self._ev)   # compile/load now
+
+        self._ts_ns: int | None = None
+        self._last_state_ns: int | None = None
+        self._published: OrderedDict[int, float] = OrderedDict()
+        self._last_plain: float | None = None
+        # (first step stamp it applies to [ns], exact time [s], announced-by-simulator flag)
+        self._events: list[list] = []
+        self._warned_unpredicted = False
+
+        self._stamped_msg = JointState(name=[ACTIVATION_JOINT], position=[0.0])
+        self._pub = self.create_publisher(Float64, ACTIVATION_TOPIC, COMMAND_QOS)
+        self._stamped_pub = self.create_publisher(JointState, ACTIVATION_STAMPED_TOPIC,
+                                                  COMMAND_QOS)
+        self.create_subscription(JointState, STATE_TOPIC, self._on_state, STATE_QOS)
+        self.create_subscription(JointState, EVENT_TOPIC, self._on_event, EVENT_QOS)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.get_logger().info(f'replaying {self._describe()}')
+
+    # -- parameters -------------------------------------------------------------------------
+
+    @staticmethod
+    def _load(path: str, fl: str, fv: str) -> Pattern:
+        for name, value in (('fl_model', fl), ('fv_model', fv)):
+            error = choice_error(name, value, LAWS)
+            if error:
+                raise ModelInputError(error)
+        return load_pattern(Path(path) if path else pattern_path(fl, fv))
+
+    def _describe(self) -> str:
+        p = self._pattern
+        return (f'pattern for M[{p.fl},{p.fv}] ({len(p.activation)} genes, '
+                f'{p.grid_step * 1e3:g} ms grid)')
+
+    def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        values = changed_values(params)
+        if {'pattern_file', 'fl_model', 'fv_model'} & set(values):
+            current = {n: self.get_parameter(n).value
+                       for n in ('pattern_file', 'fl_model', 'fv_model')}
+            current.update(values)
+            try:
+                self._candidate = self._load(current['pattern_file'], current['fl_model'],
+                                             current['fv_model'])
+            except ModelInputError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: list[Parameter]) -> None:
+        candidate = getattr(self, '_candidate', None)
+        if candidate is not None:
+            self._pattern, self._candidate = candidate, None
+            self._genes = self._pattern.genes
+            self.get_logger().info(f'now replaying {self._describe()}')
+
+    # -- the simulation clock ---------------------------------------------------------------
+
+    def _time(self, ns: int) -> float:
+        """Simulation time of a stamp: k * Ts exactly as the simulator computes it."""
+        if self._ts_ns and ns % self._ts_ns == 0:
+            return (ns // self._ts_ns) * (self._ts_ns / 1e9)
+        return ns / 1e9
+
+    def _t_apex(self, ns: int) -> float:
+        """Time of the latest apex/release that governs the step stamped ns (0 = release)."""
+        best = None
+        for first, t, _ in self._events:
+            if first <= ns and (best is None or first >= best[0]):
+                best = (first, t)
+        return best[1] if best is not None else 0.0
+
+    def _add_event(self, first: int, t: float, announced: bool) -> None:
+        self._events.append([first, t, announced])
+        self._events.sort(key=lambda e: e[0])
+        del self._events[:-KEEP_EVENTS]
+
+    # -- callbacks --------------------------------------------------------------------------
+
+    def _on_state(self, msg: JointState) -> None:
+        i = msg.name.index(HOPPER_JOINT) if HOPPER_JOINT in msg.name else 0
+        if len(msg.position) <= i or len(msg.velocity) <= i:
+            return
+        ns = stamp_ns(msg.header.stamp)
+        last = self._last_state_ns
+        if last is not None and ns > last and (self._ts_ns is None or ns - last < self._ts_ns):
+            self._ts_ns = ns - last
+        self._last_state_ns = ns
+        if ns not in self._published:
+            self._publish(ns)
+        if self._ts_ns is not None and ns + self._ts_ns not in self._published:
+            self._look_ahead(ns, float(msg.position[i]), float(msg.velocity[i]))
+
+    def _on_event(self, msg: JointState) -> None:
+        if not msg.name or not msg.position:
+            return
+        ns = stamp_ns(msg.header.stamp)
+        if msg.name[0] == RELEASE_EVENT:
+            self._add_event(ns, self._time(ns), True)
+            if ns in self._published:
+                self._publish(ns)   # the pre-reset value went out already: correct it
+        elif msg.name[0] == APEX_EVENT:
+            for event in self._events:
+                if abs(round(event[1] * 1e9) - ns) <= MATCH_NS:
+                    event[2] = True
+                    return
+            if not self._warned_unpredicted:
+                self._warned_unpredicted = True
+                self.get_logger().warning(
+                    f'apex at t = {ns / 1e9:.9f} s was not predicted from state and force: is '
+                    f'params_file the same as the simulator\'s? Adopting the announced apex '
+                    f'(ns resolution)')
+            ts = self._ts_ns or 1
+            self._add_event((ns // ts + 1) * ts, ns / 1e9, True)
+
+    def _look_ahead(self, ns: int, y: float, v: float) -> None:
+        """From state k, publish the activation for step k+1 (before the simulator needs it)."""
+        nxt = ns + self._ts_ns
+        if y > self._p[_L0] or (y == self._p[_L0] and v > 0.0):
+            # In flight the step up to its apex does not depend on the force: hold_step with
+            # any force yields the simulator's apex time bit for bit. (An apex after a take-off
+            # inside the same step would need a hop under g*Ts^2/2 high; the announced event
+            # covers it.)
+            _, _, n = hold_step(y, v, 0.0, self._ts_ns / 1e9, self._p, self._ev)
+            for j in range(n):
+                if self._ev[j, 0] == APEX:
+                    self._add_event(nxt, self._time(ns) + float(self._ev[j, 1]), False)
+        self._publish(nxt)
+
+    def _value(self, ns: int) -> float:
+        t = self._time(ns)
+        return float(activation_at(self._genes, self._pattern.grid_step, t - self._t_apex(ns)))
+
+    def _publish(self, ns: int) -> None:
+        a = self._value(ns)
+        _remember(self._published, ns, a)
+        msg = self._stamped_msg   # reused: publish serialises at once
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        msg.position[0] = a
+        self._stamped_pub.publish(msg)
+        if a != self._last_plain:
+            # muscle/activation is a level: a value is sent when it changes (the exact
+            # per-step values are on the stamped topic and in muscle/force.position).
+            self._last_plain = a
+            self._pub.publish(Float64(data=a))
+
+
+def _remember(store: OrderedDict, key, value) -> None:
+    store[key] = value
+    store.move_to_end(key)
+    while len(store) > KEEP:
+        store.popitem(last=False)
+
+
+def main(args=None):
+    import sys
+
+    from hop_ros.nodes.common import run_node
+    sys.exit(run_node(ActivationPatternNode, args, name='activation_pattern'))
+
+
+if __name__ == '__main__':
+    main()

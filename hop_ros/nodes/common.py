@@ -1,0 +1,205 @@
+"""What the hop_ros nodes share: topic names, QoS, parameter declaration, stamps, and main().
+
+Nothing here holds state; every helper takes the node it works on.
+
+Parameter style (as in ros2/demos): every parameter is declared with a ParameterDescriptor that
+has a description and, for numbers, a FloatingPointRange/IntegerRange, so out-of-range values are
+refused by rclpy itself (at startup and at runtime); string choices are checked by the nodes and
+listed in ``additional_constraints``. A user error at startup is raised as :class:`StartupError`,
+which :func:`run_node` turns into one log line and a non-zero exit status.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Topic and service names: relative, so a namespace (-r __ns:=/leg2) moves the whole loop.
+CLOCK_TOPIC = '/clock'
+STATE_TOPIC = 'hopper/state'
+APEX_TOPIC = 'hopper/apex'
+EVENT_TOPIC = 'hopper/apex_event'
+FORCE_TOPIC = 'muscle/force'
+ACTIVATION_TOPIC = 'muscle/activation'
+ACTIVATION_STAMPED_TOPIC = 'muscle/activation_stamped'
+RESET_SERVICE = 'hopper/reset'
+
+# Frame and joint names of the contracts (msg_docs/).
+GROUND_FRAME = 'ground'
+HOPPER_JOINT = 'hopper'
+MUSCLE_JOINT = 'muscle'
+ACTIVATION_JOINT = 'activation'
+APEX_EVENT, RELEASE_EVENT = 'apex', 'release'
+
+
+def _reliable(depth: int) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+# Lockstep has at most a couple of samples of the per-step topics in flight; the depth is for
+# passive listeners (analysis, recorder) that drain slower than the loop runs and would
+# otherwise lose samples of a KEEP_LAST history during a burst.
+STATE_QOS = _reliable(1000)
+# One answer per state: a deep queue would only hold stale answers the simulator ignores.
+COMMAND_QOS = _reliable(10)
+# Apex/release events are rare and must never be lost (the analysis pairs them).
+EVENT_QOS = _reliable(100)
+
+
+class StartupError(Exception):
+    """A user error found while a node starts: one line naming the value and what was expected."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Parameters
+
+def declare_float(node, name: str, default: float, lo: float, hi: float, description: str,
+                  read_only: bool = False, step: float = 0.0):
+    return node.declare_parameter(name, float(default), ParameterDescriptor(
+        name=name, type=ParameterType.PARAMETER_DOUBLE, description=description,
+        read_only=read_only,
+        floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                 step=float(step))])).value
+
+
+def declare_int(node, name: str, default: int, lo: int, hi: int, description: str,
+                read_only: bool = False):
+    return node.declare_parameter(name, int(default), ParameterDescriptor(
+        name=name, type=ParameterType.PARAMETER_INTEGER, description=description,
+        read_only=read_only,
+        integer_range=[IntegerRange(from_value=int(lo), to_value=int(hi), step=1)])).value
+
+
+def declare_bool(node, name: str, default: bool, description: str, read_only: bool = False):
+    return node.declare_parameter(name, bool(default), ParameterDescriptor(
+        name=name, type=ParameterType.PARAMETER_BOOL, description=description,
+        read_only=read_only)).value
+
+
+def declare_string(node, name: str, default: str, description: str,
+                   choices: Sequence[str] | None = None, read_only: bool = False):
+    """A string parameter; with ``choices`` the startup value is checked (StartupError)."""
+    constraints = f'one of: {", ".join(choices)}' if choices else ''
+    value = node.declare_parameter(name, str(default), ParameterDescriptor(
+        name=name, type=ParameterType.PARAMETER_STRING, description=description,
+        additional_constraints=constraints, read_only=read_only)).value
+    if choices is not None:
+        error = choice_error(name, value, choices)
+        if error:
+            raise StartupError(error)
+    return value
+
+
+def choice_error(name: str, value: Any, choices: Sequence[str]) -> str | None:
+    """The one-line complaint about ``value`` not being one of ``choices`` (None if it is)."""
+    if value in choices:
+        return None
+    return f'{name}={value!r}: expected one of {", ".join(choices)}'
+
+
+def changed_values(params) -> dict[str, Any]:
+    """{name: value} of a list of rclpy Parameters (what a set-parameters callback receives)."""
+    return {p.name: p.value for p in params}
+
+
+# ---------------------------------------------------------------------------------------------
+# Stamps: the simulation clock travels as integer nanoseconds so that matching is exact.
+
+def time_msg(ns: int) -> Time:
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def stamp_ns(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def finite(x: Any) -> bool:
+    return isinstance(x, float) and math.isfinite(x)
+
+
+# ---------------------------------------------------------------------------------------------
+# main()
+
+EXECUTORS = ('events', 'single')
+
+
+def make_executor(kind: str, context=None):
+    """'events' (rclpy.experimental.EventsExecutor, the faster) or 'single' (SingleThreaded)."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor(context=context)
+
+
+def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
+             name: str = 'node') -> int:
+    """Init rclpy with ``args`` (sys.argv by default), build the node, spin, return the status.
+
+    Besides the ROS arguments one option is understood: ``--executor events|single`` (default
+    events). A node with a ``done`` future (the simulator) ends the spin when it completes.
+    Status: 0 after Ctrl-C or a finished run, 1 for a user error at startup (one log line).
+    """
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.utilities import remove_ros_args
+
+    from hop_ros.model.errors import ModelInputError
+
+    argv = list(sys.argv if args is None else args)
+    executor_kind = 'events'
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # noqa: BLE001 - a malformed --ros-args line is a user error
+        print(f'[{name}] cannot start: {exc}', file=sys.stderr)
+        return 1
+    node = None
+    status = 0
+    try:
+        rest = remove_ros_args(argv)[1:]
+        if '--executor' in rest:
+            i = rest.index('--executor')
+            executor_kind = rest[i + 1] if i + 1 < len(rest) else ''
+            if executor_kind not in EXECUTORS:
+                raise StartupError(f'--executor {executor_kind!r}: expected one of '
+                                   f'{", ".join(EXECUTORS)}')
+        node = factory()
+        executor = make_executor(executor_kind)
+        executor.add_node(node)
+        done = getattr(node, 'done', None)
+        if done is not None:
+            executor.spin_until_future_complete(done)
+        else:
+            executor.spin()
+    except (StartupError, ModelInputError, ParameterException) as exc:
+        _log_error(node, name, _one_line(exc))
+        status = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+def _one_line(exc: BaseException) -> str:
+    return ' '.join(str(exc).split())
+
+
+def _log_error(node, name: str, text: str) -> None:
+    # The node may not exist yet (its __init__ raised): log through a bare logger of that name.
+    import rclpy.logging
+    logger = node.get_logger() if node is not None else rclpy.logging.get_logger(name)
+    logger.error(text)
