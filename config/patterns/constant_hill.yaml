@@ -5,7 +5,7 @@ grid_step: 0.025
 activation: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0]
-release_height: 1.0760957333914387
+release_height: 1.0760957333257777
 provenance:
   method: genetic algorithm (Haeufle et al. 2010, appendix A)
   seed: 0
@@ -16,5 +16,5 @@ provenance:
   fitness: 1.076095733
   y0: 1.076095733
   y1: 1.076095733
-  T: 0.499111684
+  T: 0.499111686
   unconstrained_genes: held at the nearest gene used in stance

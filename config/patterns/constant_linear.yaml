@@ -5,7 +5,7 @@ grid_step: 0.025
 activation: [0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0, 1.0]
-release_height: 1.1162780210356027
+release_height: 1.1162780209977132
 provenance:
   method: genetic algorithm (Haeufle et al. 2010, appendix A)
   seed: 0

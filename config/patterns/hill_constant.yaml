@@ -5,7 +5,7 @@ grid_step: 0.025
 activation: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0]
-release_height: 1.1379575819563204
+release_height: 1.1379575819410241
 provenance:
   method: 'full activation A = 1 at T = 0.5 s: fitter than every GA run (see fitness_of_each_run)'
   seed: 0

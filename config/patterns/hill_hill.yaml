@@ -5,7 +5,7 @@ grid_step: 0.025
 activation: [0.25, 0.25, 0.25, 0.25, 0.25, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0, 1.0]
-release_height: 1.0712807831902957
+release_height: 1.0712807831245446
 provenance:
   method: genetic algorithm (Haeufle et al. 2010, appendix A)
   seed: 1
@@ -16,5 +16,5 @@ provenance:
   fitness: 1.071280783
   y0: 1.071280783
   y1: 1.071280783
-  T: 0.499594767
+  T: 0.499594768
   unconstrained_genes: held at the nearest gene used in stance

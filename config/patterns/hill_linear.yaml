@@ -5,7 +5,7 @@ grid_step: 0.025
 activation: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0]
-release_height: 1.1086360486760405
+release_height: 1.108636048653084
 provenance:
   method: genetic algorithm (Haeufle et al. 2010, appendix A)
   seed: 2

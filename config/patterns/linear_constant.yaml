@@ -5,7 +5,7 @@ grid_step: 0.025
 activation: [0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 0.0, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25, 0.25,
   0.25, 0.25, 0.25, 0.25, 0.25]
-release_height: 1.0973827725017113
+release_height: 1.0973827719808367
 provenance:
   method: genetic algorithm (Haeufle et al. 2010, appendix A)
   seed: 2
@@ -15,7 +15,7 @@ provenance:
   generations: 100
   full_activation_fitness: 1.097056884
   fitness: 1.097640785
-  y0: 1.097382773
-  y1: 1.097654315
+  y0: 1.097382772
+  y1: 1.097654316
   T: 0.500006164
   unconstrained_genes: held at the nearest gene used in stance

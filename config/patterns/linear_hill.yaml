@@ -5,16 +5,16 @@ grid_step: 0.025
 activation: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 1.0]
-release_height: 1.051263295079281
+release_height: 1.051263294377621
 provenance:
   method: genetic algorithm (Haeufle et al. 2010, appendix A)
-  seed: 0
+  seed: 1
   seeds_tried: [0, 1, 2]
   fitness_of_each_run: [1.051263, 1.051263, 1.050262]
   population: 200
   generations: 100
-  fitness: 1.051263295
-  y0: 1.051263295
-  y1: 1.051263295
-  T: 0.498424281
+  fitness: 1.051263294
+  y0: 1.051263294
+  y1: 1.051263294
+  T: 0.498424293
   unconstrained_genes: held at the nearest gene used in stance

@@ -5,7 +5,7 @@ grid_step: 0.025
 activation: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.25, 0.0, 0.75, 1.0, 1.0, 1.0, 1.0, 1.0,
   1.0, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 0.75,
   0.75, 0.75, 0.75, 0.75]
-release_height: 1.083899028575506
+release_height: 1.083899028784547
 provenance:
   method: genetic algorithm (Haeufle et al. 2010, appendix A)
   seed: 2
@@ -13,8 +13,8 @@ provenance:
   fitness_of_each_run: [1.083899, 1.083936, 1.083936]
   population: 200
   generations: 100
-  fitness: 1.083935679
+  fitness: 1.083935678
   y0: 1.083899029
-  y1: 1.084426341
-  T: 0.500226231
+  y1: 1.084426342
+  T: 0.500226232
   unconstrained_genes: held at the nearest gene used in stance

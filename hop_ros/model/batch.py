@@ -20,7 +20,7 @@ from hop_ros.model.hopper import (NO_APEX, OK, OUT_FIELDS, STATUS_NAMES, cycle_k
 from hop_ros.model.muscle import model_codes
 from hop_ros.model.params import Params
 
-SUBSTEPS = 25            # RK4 steps per activation grid interval (1 ms at 25 ms)
+SUBSTEPS = 20            # RK4 steps per activation grid interval (1.25 ms at 25 ms)
 MAX_STANCE = 1.0         # [s] no take-off by then is "no take-off" (T > 1 s has P <= 0)
 COLLAPSE_HEIGHT = 0.5    # [m] a leg shorter than this is "collapse"
 

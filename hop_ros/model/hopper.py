@@ -46,20 +46,38 @@ def stance_accel(fl, fv, genes, grid, t, y, v, p):
 
 
 @njit(cache=True, nogil=True)
-def _rk4(fl, fv, genes, grid, t, y, v, h, p):
-    k1v = stance_accel(fl, fv, genes, grid, t, y, v, p)
+def _accel(fl, fv, a, y, v, p):
+    return ground_force(muscle_force(fl, fv, a, y, v, p), p) / p[_M] - p[_G]
+
+
+@njit(cache=True, nogil=True)
+def _rk4(fl, fv, a0, am, a1, y, v, h, p):
+    """One RK4 step; a0, am, a1 are the activations at the start, middle and end of the step
+    (A(t) is linear within a step that does not cross a grid point, so this is exact)."""
+    return _rk4k(fl, fv, _accel(fl, fv, a0, y, v, p), am, a1, y, v, h, p)
+
+
+@njit(cache=True, nogil=True)
+def _rk4k(fl, fv, k1v, am, a1, y, v, h, p):
+    """RK4 step given the acceleration k1v at its start (the caller has it already)."""
     y2 = y + 0.5 * h * v
     v2 = v + 0.5 * h * k1v
-    k2v = stance_accel(fl, fv, genes, grid, t + 0.5 * h, y2, v2, p)
+    k2v = _accel(fl, fv, am, y2, v2, p)
     y3 = y + 0.5 * h * v2
     v3 = v + 0.5 * h * k2v
-    k3v = stance_accel(fl, fv, genes, grid, t + 0.5 * h, y3, v3, p)
+    k3v = _accel(fl, fv, am, y3, v3, p)
     y4 = y + h * v3
     v4 = v + h * k3v
-    k4v = stance_accel(fl, fv, genes, grid, t + h, y4, v4, p)
+    k4v = _accel(fl, fv, a1, y4, v4, p)
     yn = y + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
     vn = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
     return yn, vn
+
+
+@njit(cache=True, nogil=True)
+def _rk4_t(fl, fv, genes, grid, t, y, v, h, p):
+    return _rk4(fl, fv, activation_at(genes, grid, t), activation_at(genes, grid, t + 0.5 * h),
+                activation_at(genes, grid, t + h), y, v, h, p)
 
 
 @njit(cache=True, nogil=True)
@@ -69,7 +87,7 @@ def _locate(fl, fv, genes, grid, t, y, v, h, p, which):
     g_lo = (y - p[_L0]) if which == 0 else v
     tau = 0.5 * h
     for _ in range(60):
-        yt, vt = _rk4(fl, fv, genes, grid, t, y, v, tau, p)
+        yt, vt = _rk4_t(fl, fv, genes, grid, t, y, v, tau, p)
         if which == 0:
             g, dg = yt - p[_L0], vt
         else:
@@ -113,14 +131,14 @@ def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_heig
     x_max = 0.0
     k = int(math.floor(t / hs)) + 1
     while True:
+        a0 = activation_at(genes, grid, t)
+        F = ground_force(muscle_force(fl, fv, a0, y, v, p), p)
         if rec.shape[0] > n_rec:
-            F = ground_force(muscle_force(fl, fv, activation_at(genes, grid, t), y, v, p), p)
             rec[n_rec, 0] = t
             rec[n_rec, 1] = y
             rec[n_rec, 2] = v
             rec[n_rec, 3] = F
             n_rec += 1
-        F = ground_force(muscle_force(fl, fv, activation_at(genes, grid, t), y, v, p), p)
         if F > F_peak:
             F_peak = F
         if L0 - y > x_max:
@@ -136,10 +154,12 @@ def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_heig
         if h <= 1e-13 * hs:
             k += 1
             continue
-        yn, vn = _rk4(fl, fv, genes, grid, t, y, v, h, p)
+        a1 = activation_at(genes, grid, t_next)
+        # Steps never straddle a grid point, so A is linear over the step: its middle is exact.
+        yn, vn = _rk4k(fl, fv, F / p[_M] - p[_G], 0.5 * (a0 + a1), a1, y, v, h, p)
         if yn > L0 and vn > 0.0:
             tau = _locate(fl, fv, genes, grid, t, y, v, h, p, 0)
-            _, v_to = _rk4(fl, fv, genes, grid, t, y, v, tau, p)
+            _, v_to = _rk4_t(fl, fv, genes, grid, t, y, v, tau, p)
             t_to = t + tau
             if rec.shape[0] > n_rec:
                 rec[n_rec, 0] = t_to
@@ -157,7 +177,7 @@ def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_heig
         if kink and v < 0.0 and vn > 0.0:
             # Cross the Hill law's kink at v = 0 on a step boundary, keeping RK4's order.
             tau = _locate(fl, fv, genes, grid, t, y, v, h, p, 1)
-            y, _ = _rk4(fl, fv, genes, grid, t, y, v, tau, p)
+            y, _ = _rk4_t(fl, fv, genes, grid, t, y, v, tau, p)
             v = 0.0
             t = t + tau
             continue
@@ -270,11 +290,14 @@ def sampled_hops_kernel(fl, fv, genes, grid, y0, Ts, max_steps, p, apex_out, tim
 
 def reference_cycle(fl: str, fv: str, genes, y0: float, params=None, *, grid_step: float = 0.025,
                     rtol: float = 1e-10, atol: float = 1e-12, method: str = 'DOP853',
-                    max_stance: float = 2.0) -> tuple[int, float, float]:
+                    max_step: float = 1e-3, split_at_grid: bool = True,
+                    max_stance: float = 1.0) -> tuple[int, float, float]:
     """One cycle with scipy's solve_ivp and its event location: the independent baseline.
 
-    Plain and slow on purpose (a Python right-hand side, one solver call per cycle); the tests and
-    the benchmark check the compiled kernel against it. Returns (status, y1, T).
+    Plain and slow on purpose (a Python right-hand side, solver calls per cycle); the tests and
+    the benchmark check the compiled kernel against it. ``split_at_grid`` restarts the solver at
+    every activation grid point (most accurate); without it the stance is one solver call.
+    Returns (status, y1, T).
     """
     from scipy.integrate import solve_ivp
 
@@ -298,15 +321,18 @@ def reference_cycle(fl: str, fv: str, genes, y0: float, params=None, *, grid_ste
     takeoff.terminal = True
     takeoff.direction = 1.0
 
-    # Integrate between activation grid points so no step straddles a kink of A(t).
+    # Integrate between activation grid points so no step straddles a kink of A(t) (or, plain,
+    # in one call and let the error control cope).
     t, state = t_td, np.array([L0, -g * t_td])
-    edges = [t_td] + [i * grid_step for i in range(int(t_td / grid_step) + 1, len(genes))]
+    edges = [t_td]
+    if split_at_grid:
+        edges += [i * grid_step for i in range(int(t_td / grid_step) + 1, len(genes))]
     edges.append(t_td + max_stance)
     for a, b in zip(edges[:-1], edges[1:]):
         if b <= a:
             continue
         sol = solve_ivp(rhs, (a, b), state, method=method, rtol=rtol, atol=atol,
-                        events=takeoff, max_step=1e-3)
+                        events=takeoff, max_step=max_step)
         if sol.t_events[0].size and sol.t_events[0][0] > a + 1e-12:
             t_to = float(sol.t_events[0][0])
             v_to = float(sol.y_events[0][0][1])
