@@ -131,6 +131,7 @@ def finite(x: Any) -> bool:
 # main()
 
 EXECUTORS = ('events', 'single')
+SPIN_SLICE = 0.5  # [s]
 
 
 def make_executor(kind: str, context=None):
@@ -153,6 +154,7 @@ def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
+    from rclpy.task import Future
     from rclpy.utilities import remove_ros_args
 
     from hop_ros.model.errors import ModelInputError
@@ -177,11 +179,11 @@ def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
         node = factory()
         executor = make_executor(executor_kind)
         executor.add_node(node)
-        done = getattr(node, 'done', None)
-        if done is not None:
-            executor.spin_until_future_complete(done)
-        else:
-            executor.spin()
+        done = getattr(node, 'done', None) or Future()
+        # A finite timeout in a loop: the EventsExecutor of these wheels delivers nothing from
+        # spin(), spin_once() or an unbounded spin_until_future_complete() (measured here).
+        while not done.done() and rclpy.ok():
+            executor.spin_until_future_complete(done, timeout_sec=SPIN_SLICE)
     except (StartupError, ModelInputError, ParameterException) as exc:
         _log_error(node, name, _one_line(exc))
         status = 1

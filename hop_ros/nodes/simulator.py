@@ -313,8 +313,10 @@ class SimulatorNode(Node):
     def _finish(self, reason: str) -> None:
         self.finished = True
         self.stalled = False
+        wall = time.monotonic() - self._wall0
         self.get_logger().info(f'run finished: {reason} at t = {self.step * self._ts:.6f} s '
-                               f'(step {self.step})')
+                               f'(step {self.step}; {wall:.2f} s wall, '
+                               f'{self.step / max(wall, 1e-9):.0f} steps/s)')
         if not self.done.done():
             self.done.set_result(reason)
 

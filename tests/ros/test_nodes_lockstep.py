@@ -1,0 +1,149 @@
+"""The lockstep loop against the core: same apexes as the sampled-control mode, deterministic.
+
+simulator + actuator + activation_pattern over real DDS. Multi-process (python -m, the default
+config files) for the headline comparison; composed in one process (EventsExecutor, as the
+benchmark runs them) for the rest, which is quicker to start.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rclpy.experimental import EventsExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from hop_ros.model.batch import sampled_hops, simulate_cycles  # noqa: E402
+from hop_ros.nodes.activation_pattern import ActivationPatternNode  # noqa: E402
+from hop_ros.nodes.actuator import ActuatorNode  # noqa: E402
+from hop_ros.nodes.common import RESET_SERVICE  # noqa: E402
+from hop_ros.nodes.simulator import SimulatorNode  # noqa: E402
+
+TS = 1e-3
+N_HOPS = 12
+
+
+def run_composed(tools, context, fl, fv, pattern, release=1.1, n_hops=N_HOPS, reset_after=None,
+                 reset_height=None):
+    """One lockstep run in this process; returns (apex heights, observer, simulator)."""
+    WAIT, spin_until = tools.WAIT, tools.spin_until
+    sim = SimulatorNode(context=context, parameter_overrides=[
+        Parameter('release_height', value=release), Parameter('max_hops', value=n_hops),
+        Parameter('min_subscribers', value=3)])
+    act = ActuatorNode(context=context, parameter_overrides=[
+        Parameter('fl_model', value=fl), Parameter('fv_model', value=fv)])
+    pat = ActivationPatternNode(context=context, parameter_overrides=[
+        Parameter('pattern_file', value=str(pattern))])
+    obs = tools.Observer(context)
+    executor = EventsExecutor(context=context)
+    nodes = (sim, act, pat, obs)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        if reset_after is not None:
+            client = obs.create_client(Trigger, RESET_SERVICE)
+            assert spin_until(executor, lambda: sim.apex_count >= reset_after or sim.finished)
+            sim.set_parameters([Parameter('release_height', value=reset_height)])
+            future = client.call_async(Trigger.Request())
+            assert spin_until(executor, future.done)
+            assert future.result().success, future.result().message
+            assert f'{reset_height:g} m' in future.result().message
+        executor.spin_until_future_complete(sim.done, timeout_sec=WAIT)
+        assert sim.finished, f'run did not finish within {WAIT} s (step {sim.step})'
+        # The last events are in flight to the observer still.
+        spin_until(executor, lambda: len(obs.apexes) >= n_hops
+                   and sum(e[0] == 'apex' for e in obs.events) >= n_hops, timeout=5.0)
+        return np.array([h for _, h in sim.apexes]), obs, sim
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+
+
+def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, observer, pattern_file):
+    """Three node processes with their config files; every apex equals the core's sampled mode."""
+    spin_until, wait_exit = tools.spin_until, tools.wait_exit
+    obs, executor = observer
+    pattern = pattern_file('hill', 'hill')
+    act = node_proc('actuator')
+    pat = node_proc('activation_pattern', '-p', f'pattern_file:={pattern}')
+    sim = node_proc('simulator', '-p', 'release_height:=1.1', '-p', f'max_hops:={N_HOPS}',
+                    '-p', 'min_subscribers:=3')
+    assert spin_until(executor, lambda: len(obs.apexes) >= N_HOPS or sim.poll() is not None)
+    assert spin_until(executor, lambda: len(obs.apexes) >= N_HOPS
+                      and len(obs.events) >= N_HOPS + 1, timeout=5.0)
+    assert wait_exit(sim) == 0
+    assert act.poll() is None and pat.poll() is None
+
+    live = np.array(obs.apexes)
+    sampled, _ = sampled_hops('hill', 'hill', pattern_file_genes(pattern), 1.1, N_HOPS, TS)
+    assert live.shape == sampled.shape == (N_HOPS,)
+    assert np.max(np.abs(live - sampled)) <= 1e-6, (live, sampled)
+
+    # The events and the states tell the same story: one 'release' at t = 0, then apexes at
+    # increasing times; states stamped k * Ts for every k, none missing, none duplicated.
+    assert obs.events[0][:2] == ('release', 1.1) and obs.events[0][2] == 0
+    assert [e[0] for e in obs.events[1:]] == ['apex'] * N_HOPS
+    stamps = sorted({s[0] for s in obs.states})
+    assert stamps == list(range(0, stamps[-1] + 1, 1_000_000))
+
+    # Against the continuous model, the first hop differs by the sampling effect MODEL.md
+    # describes (millimetres at 1 kHz; the exact number is in the report).
+    continuous = simulate_cycles('hill', 'hill', pattern_file_genes(pattern), 1.1).y1[0]
+    assert 1e-5 < abs(live[0] - continuous) < 5e-3
+
+
+def pattern_file_genes(path):
+    from hop_ros.model.activation import load_pattern
+    return load_pattern(path).genes
+
+
+def test_lockstep_is_deterministic(tools, ros_context, pattern_file):
+    """Two runs with the same inputs: identical apex sequences (bit for bit, not just close)."""
+    pattern = pattern_file('hill', 'hill')
+    first, obs1, _ = run_composed(tools, ros_context, 'hill', 'hill', pattern)
+    second, obs2, _ = run_composed(tools, ros_context, 'hill', 'hill', pattern)
+    assert first.shape == (N_HOPS,)
+    assert np.array_equal(first, second)
+    assert obs1.apexes == obs2.apexes
+    # The forces answered per step are the same too (the activation used for every step).
+    assert obs1.forces == obs2.forces
+
+
+def test_fv_constant_full_activation_composed(tools, ros_context, pattern_file):
+    """A = 1: M[constant,constant] keeps its apex exactly; M[hill,constant] equals the sampled
+    mode (whose held force gains a little energy per hop, where the continuous model keeps the
+    apex: that drift is the sampling effect, not the loop)."""
+    ones = np.ones(32)
+    apexes, obs, _ = run_composed(tools, ros_context, 'constant', 'constant',
+                                  pattern_file('constant', 'constant', ones), release=1.1)
+    assert apexes.shape == (N_HOPS,)
+    assert np.max(np.abs(apexes - 1.1)) < 1e-9
+    assert all(a == 1.0 for _, a, _ in obs.forces)
+
+    apexes, _, _ = run_composed(tools, ros_context, 'hill', 'constant',
+                                pattern_file('hill', 'constant', ones), release=1.1)
+    sampled, _ = sampled_hops('hill', 'constant', ones, 1.1, N_HOPS, TS)
+    assert np.max(np.abs(apexes - sampled)) <= 1e-6
+    continuous = simulate_cycles('hill', 'constant', ones, 1.1).y1[0]
+    assert abs(continuous - 1.1) < 1e-9
+
+
+def test_reset_drops_from_new_height(tools, ros_context, pattern_file):
+    """hopper/reset after 3 hops drops from the new release_height; the hops after it equal the
+    sampled mode from that height (the sample grid runs on; float noise only)."""
+    pattern = pattern_file('hill', 'hill')
+    apexes, obs, sim = run_composed(tools, ros_context, 'hill', 'hill', pattern, n_hops=8,
+                                    reset_after=3, reset_height=1.15)
+    releases = [e for e in obs.events if e[0] == 'release']
+    assert [r[1] for r in releases] == [1.1, 1.15]
+    assert releases[1][2] % 1_000_000 == 0 and releases[1][2] > 0
+    # Apexes announced after the second release, against the core from 1.15 m.
+    after = [e[1] for e in obs.events if e[0] == 'apex' and e[2] > releases[1][2]]
+    sampled, _ = sampled_hops('hill', 'hill', pattern_file_genes(pattern), 1.15, len(after), TS)
+    assert len(after) >= 4
+    assert np.max(np.abs(np.array(after) - sampled)) <= 1e-6
