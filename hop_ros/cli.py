@@ -89,15 +89,18 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from hop_ros.reproduce import format_tables, reproduce
+    from hop_ros.reproduce import format_choices, format_tables, model_choices, reproduce
 
     rep = reproduce(optimize=args.optimize, seed=args.seed, repetitions=args.repetitions,
                     progress=None if args.progress else False,
                     save_dir=Path(args.save_patterns) if args.save_patterns else None)
     print(format_tables(rep))
+    choices = model_choices()
+    print(format_choices(choices))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(rep.to_dict(), indent=2), encoding='utf-8')
+        Path(args.json).write_text(json.dumps(dict(rep.to_dict(), model_choices=choices),
+                                              indent=2), encoding='utf-8')
         print(f'JSON: {args.json}')
     if args.figures:
         from hop_ros.figures import all_figures

@@ -110,3 +110,52 @@ def format_tables(rep: Reproduction) -> str:
             lines.append(f'{"M[" + k + "]":<20}' + ''.join(cells) + f'   {stable:>7}  {conv:>9}')
         lines.append('')
     return '\n'.join(lines)
+
+
+def model_choices(params: Params | None = None) -> list[dict]:
+    """What each named reading of MODEL.md's ambiguities gives, against the published number."""
+    from scipy.optimize import minimize_scalar
+
+    from hop_ros.model.analysis import cel, performance
+    from hop_ros.model.batch import simulate_cycles
+    from hop_ros.model.ga import full_activation_candidate
+    from hop_ros.model.params import FL_HILL_WIDTHS
+
+    params = params or Params()
+    paper = paper_tables()['table2']
+    rows = []
+    for reading in FL_HILL_WIDTHS:
+        cand = full_activation_candidate('hill', 'constant', params.replace(fl_hill_width=reading))
+        rows.append({'choice': f'fl_hill_width={reading}',
+                     'measure': 'M[hill,constant] yfix, A = 1 (m)',
+                     'value': cand.y0, 'paper': paper['hill,constant']['yfix']})
+    ones = [1.0] * 32
+    for height in ('apex', 'hop'):
+        p = params.replace(fitness_height=height)
+
+        def neg_p(y: float) -> float:
+            r = simulate_cycles('constant', 'constant', ones, y, p)
+            return -float(performance(r.y1[0], r.T[0], p))
+
+        best = minimize_scalar(neg_p, bounds=(1.001, 1.3), method='bounded',
+                               options={'xatol': 1e-9})
+        T = float(simulate_cycles('constant', 'constant', ones, best.x, p).T[0])
+        rows.append({'choice': f'fitness_height={height}',
+                     'measure': 'M[constant,constant] best f, A = 1 (Hz)',
+                     'value': 1.0 / T, 'paper': paper['constant,constant']['f']})
+    pat = load_pattern(pattern_path('hill', 'hill'))
+    for reading in ('half', 'full'):
+        rows.append({'choice': f'CEL reading={reading}',
+                     'measure': 'M[hill,hill] CEL at the committed pattern',
+                     'value': cel('hill', 'hill', pat.genes, pat.release_height, params,
+                                  reading=reading),
+                     'paper': paper['hill,hill']['CEL']})
+    return rows
+
+
+def format_choices(rows: list[dict]) -> str:
+    lines = ['Model choices (MODEL.md ambiguities): each named reading against the paper']
+    for r in rows:
+        lines.append(f'  {r["choice"]:<28} {r["measure"]:<44} {r["value"]:.4f}   '
+                     f'paper {r["paper"]}')
+    return '\n'.join(lines)

@@ -177,13 +177,21 @@ def iterate_map(fl: str, fv: str, genes, y0s, params: Params | None = None, *,
     return y, converged
 
 
-def cel(fl: str, fv: str, genes, y0: float, params: Params | None = None, *,
-        grid_step: float = GRID_STEP, substeps: int = 200) -> float:
-    """Elasticity coefficient CEL = 1 - D / (Dmax / 2) of the stance from y0 (MODEL.md, eq. 6).
+CEL_READINGS = ('half', 'full')
 
-    D is the sum of the absolute lobe areas of the force-compression loop: the integral over
-    compression x of |F_compression(x) - F_extension(x)|; Dmax = max F * max x.
+
+def cel(fl: str, fv: str, genes, y0: float, params: Params | None = None, *,
+        grid_step: float = GRID_STEP, substeps: int = 200, reading: str = 'half') -> float:
+    """Elasticity coefficient of the stance from y0 (MODEL.md, eq. 6).
+
+    reading 'half' (default, lands near the published values): CEL = 1 - D / (Dmax / 2);
+    'full': CEL = 1 - D / Dmax. D is the sum of the absolute lobe areas of the force-compression
+    loop: the integral over compression x of |F_compression(x) - F_extension(x)|;
+    Dmax = max F * max x.
     """
+    if reading not in CEL_READINGS:
+        from hop_ros.model.errors import ModelInputError
+        raise ModelInputError(f'reading={reading!r}: expected one of {", ".join(CEL_READINGS)}')
     params = params or Params()
     status, tr = trajectory(fl, fv, genes, y0, params, grid_step=grid_step, substeps=substeps)
     if status != 0 or tr['y'].size < 4:
@@ -202,7 +210,7 @@ def cel(fl: str, fv: str, genes, y0: float, params: Params | None = None, *,
     fe = np.interp(grid, np.maximum.accumulate(xe), Fe)
     D = float(np.trapezoid(np.abs(fc - fe), grid))
     Dmax = float(F.max()) * xmax
-    return 1.0 - D / (Dmax / 2.0)
+    return 1.0 - D / (Dmax / 2.0 if reading == 'half' else Dmax)
 
 
 @dataclass

@@ -31,6 +31,7 @@ from hop_ros.model.params import Params
 Y0_INITIAL = 1.05
 # Descendants' release heights are kept where the model is defined and the map is searched.
 Y0_BOUNDS = (1.0005, 1.5)
+UNCONSTRAINED_CHOICES = ('hold', 'keep')
 
 
 @dataclass(frozen=True)
@@ -203,12 +204,19 @@ def full_activation_candidate(fl: str, fv: str, params: Params | None = None,
 
 def optimize_pattern(fl: str, fv: str, seed: int = 0, repetitions: int = 1,
                      params: Params | None = None, config: GAConfig | None = None,
-                     progress: bool | None = None, full_activation: bool = True) -> Pattern:
+                     progress: bool | None = None, full_activation: bool = True,
+                     unconstrained: str = 'hold') -> Pattern:
     """The best of ``repetitions`` GA runs (seeds seed, seed+1, ...) as a Pattern with provenance.
 
     With ``full_activation`` the A = 1 candidate (see :func:`full_activation_candidate`) competes
-    too, on the same fitness; the provenance says which one won.
+    too, on the same fitness; the provenance says which one won. ``unconstrained``: 'hold' sets
+    the genes no stance used to the nearest used one (:func:`hold_unconstrained`); 'keep' leaves
+    the GA's random values in them.
     """
+    if unconstrained not in UNCONSTRAINED_CHOICES:
+        from hop_ros.model.errors import ModelInputError
+        raise ModelInputError(f'unconstrained={unconstrained!r}: expected one of '
+                              f'{", ".join(UNCONSTRAINED_CHOICES)}')
     cfg = config or GAConfig()
     runs = [optimize(fl, fv, seed + r, params, cfg, progress) for r in range(repetitions)]
     best = max(runs, key=lambda r: r.fitness)
@@ -225,11 +233,13 @@ def optimize_pattern(fl: str, fv: str, seed: int = 0, repetitions: int = 1,
             best = full
             provenance['method'] = ('full activation A = 1 at T = 0.5 s: fitter than every GA '
                                     'run (see fitness_of_each_run)')
-    genes = hold_unconstrained(fl, fv, best.genes, best.y0, params, cfg.grid_step)
+    genes = (hold_unconstrained(fl, fv, best.genes, best.y0, params, cfg.grid_step)
+             if unconstrained == 'hold' else best.genes)
     provenance.update({
         'fitness': round(float(best.fitness), 9), 'y0': round(best.y0, 9),
         'y1': round(best.y1, 9), 'T': round(best.T, 9),
-        'unconstrained_genes': 'held at the nearest gene used in stance',
+        'unconstrained_genes': ('held at the nearest gene used in stance'
+                                if unconstrained == 'hold' else 'kept as the GA left them'),
     })
     return Pattern(fl=fl, fv=fv, activation=tuple(float(g) for g in genes),
                    grid_step=cfg.grid_step, release_height=float(np.clip(best.y0, 1.0, 1.5)),

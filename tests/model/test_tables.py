@@ -55,3 +55,16 @@ def test_table3_mean_pattern(rep):
         if fv != 'constant':
             assert row.stable and abs(row.S) < 1
         assert np.isfinite(row.yfix) and len(row.fixed_points) >= 1
+
+
+def test_model_choices_match_the_reimplementation():
+    from hop_ros.reproduce import model_choices
+
+    rows = {r['choice']: r['value'] for r in model_choices()}
+    # MODEL.md: 1.1324 m literal, 1.1353 m w alone, 1.1380 m width for Fl(L0) = 0.8.
+    assert rows['fl_hill_width=literal'] == pytest.approx(1.1324, abs=2e-4)
+    assert rows['fl_hill_width=w_absolute'] == pytest.approx(1.1353, abs=2e-4)
+    assert rows['fl_hill_width=touchdown_0.8'] == pytest.approx(1.1380, abs=2e-4)
+    # Fitness on y1 puts the Fv-constant optimum at 2 Hz as published; on y1 - L0 it does not.
+    assert rows['fitness_height=apex'] == pytest.approx(2.0, abs=1e-6)
+    assert rows['fitness_height=hop'] < 1.9
