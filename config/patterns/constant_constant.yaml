@@ -8,7 +8,7 @@ activation: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.
 release_height: 1.1444999999999097
 provenance:
   method: 'full activation A = 1 at T = 0.5 s: fitter than every GA run (see fitness_of_each_run)'
-  seed: 0
+  seed: null
   seeds_tried: [0, 1, 2]
   fitness_of_each_run: [1.144276, 1.144276, 1.144276]
   population: 200

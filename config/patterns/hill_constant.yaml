@@ -8,7 +8,7 @@ activation: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.
 release_height: 1.1379575819410241
 provenance:
   method: 'full activation A = 1 at T = 0.5 s: fitter than every GA run (see fitness_of_each_run)'
-  seed: 0
+  seed: null
   seeds_tried: [0, 1, 2]
   fitness_of_each_run: [1.137415, 1.137415, 1.137415]
   population: 200

@@ -231,6 +231,7 @@ def optimize_pattern(fl: str, fv: str, seed: int = 0, repetitions: int = 1,
         provenance['full_activation_fitness'] = round(full.fitness, 9)
         if full.fitness > best.fitness:
             best = full
+            provenance['seed'] = None      # no GA run produced the winner
             provenance['method'] = ('full activation A = 1 at T = 0.5 s: fitter than every GA '
                                     'run (see fitness_of_each_run)')
     genes = (hold_unconstrained(fl, fv, best.genes, best.y0, params, cfg.grid_step)
