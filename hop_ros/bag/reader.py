@@ -88,7 +88,7 @@ def check_file(path: str | os.PathLike) -> FileCheck:
     except OSError as exc:
         raise BagError(f'{path}: cannot read ({exc.strerror})') from None
     if size == 0:
-        raise BagError(f'{path}: empty file, not an MCAP file')
+        raise BagError(f'{path}: empty file (0 bytes), not an MCAP file')
     if head != MCAP_MAGIC[:len(head)] or len(head) < MAGIC_SIZE:
         if head == MCAP_MAGIC[:len(head)]:
             raise BagError(f'{path}: truncated to {size} bytes, shorter than the MCAP magic')

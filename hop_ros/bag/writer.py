@@ -76,6 +76,7 @@ class McapFileWriter:
         self._mcap = Writer(self._stream, chunk_size=_NEVER,
                             compression=COMPRESSIONS[compression])
         self._mcap.start(profile=Profile.ROS2, library=LIBRARY)
+        self._stream.flush()  # a file killed before its first chunk still says what it is
         self._chunk_size = chunk_size
         self._interval = max_chunk_interval
         self._clock = clock

@@ -1,0 +1,267 @@
+"""recorder: record topics of the live graph into a rosbag2 MCAP bag.
+
+Subscriptions are raw (the CDR bytes are written as received, never deserialized) and run on
+the EventsExecutor, the fastest way for a Python subscriber to drain DDS here. Topics are
+discovered from the graph every ``discovery_period`` seconds, so publishers may start after the
+recorder. Subscription QoS is adapted to the publishers' offers the way rosbag2 does it
+(reliable only if every publisher is, transient-local only if every publisher is); the offers
+are stored in the bag so the player can offer the same.
+
+SIGINT/SIGTERM only set a flag (our own handlers, not rclpy's): a signal never interrupts a
+write half-way, and the bag is finished (last chunk, index, metadata.yaml) before exit.
+
+    recorder [-o DIR] [--topics T ...] [--compression zstd|lz4|none] [--max-chunk-interval S]
+             [--chunk-size BYTES] [--split-size BYTES] [--split-duration S] [--ros-args ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import signal
+import sys
+import time
+from collections.abc import Sequence
+
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+
+from hop_ros.bag import metadata as md
+from hop_ros.bag.errors import BagError
+from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
+
+# The suite's topics (empty `topics` parameter = these); 'analysis/*' is a glob.
+SUITE_TOPICS = ('/clock', 'hopper/state', 'hopper/apex', 'hopper/apex_event',
+                'muscle/activation', 'muscle/force', 'analysis/*')
+_NS_PER_S = 1_000_000_000
+# rmw's infinite duration (sec 9223372036, nsec 854775807) as one integer of nanoseconds.
+_INFINITE_NS = md.INFINITE['sec'] * _NS_PER_S + md.INFINITE['nsec']
+
+
+def _duration_dict(duration) -> dict:
+    ns = int(duration.nanoseconds)
+    if ns <= 0 or ns >= _INFINITE_NS:
+        return dict(md.INFINITE)
+    return {'sec': ns // _NS_PER_S, 'nsec': ns % _NS_PER_S}
+
+
+def qos_to_dict(qos: QoSProfile) -> dict:
+    """An offered QoS profile in rosbag2's metadata form."""
+    return {
+        'history': qos.history.name.lower(),
+        'depth': int(qos.depth),
+        'reliability': qos.reliability.name.lower(),
+        'durability': qos.durability.name.lower(),
+        'deadline': _duration_dict(qos.deadline),
+        'lifespan': _duration_dict(qos.lifespan),
+        'liveliness': qos.liveliness.name.lower(),
+        'liveliness_lease_duration': _duration_dict(qos.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def import_message_type(type_name: str):
+    pkg, kind, name = type_name.split('/')
+    module = __import__(f'{pkg}.{kind}', fromlist=[name])
+    return getattr(module, name)
+
+
+class Recorder(Node):
+    """Subscribes (raw) to the chosen topics and writes every message into one BagWriter."""
+
+    def __init__(self, **kwargs):
+        super().__init__('recorder', **kwargs)
+        self._declare()
+        p = self._params()
+        self._patterns = [self.resolve_topic_name(t) if not any(c in t for c in '*?[')
+                          else ('/' + t if not t.startswith('/') else t)
+                          for t in (p['topics'] or SUITE_TOPICS)]
+        self._depth = p['qos_depth']
+        output = p['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
+        self.writer = BagWriter(
+            output, compression=p['compression'], chunk_size=p['chunk_size'],
+            max_chunk_interval=p['max_chunk_interval'],
+            split_size=p['split_size'] or None, split_duration=p['split_duration'] or None)
+        self._subscriptions_by_topic: dict[str, object] = {}
+        self.stop_requested = Future()
+        self._stop_signal: int | None = None
+        self.get_logger().info(f'recording into {self.writer.path} '
+                               f'(topics: {", ".join(self._patterns)})')
+        self._discover()
+        self.create_timer(p['discovery_period'], self._discover)
+        # Chunks of an idle topic still close on time; the same tick notices a stop request.
+        self.create_timer(min(0.1, p['max_chunk_interval'] / 4), self._tick)
+
+    # -- parameters ----------------------------------------------------------------------------
+
+    def _declare(self) -> None:
+        def desc(text, *, floats=None, ints=None, ptype=None):
+            d = ParameterDescriptor(description=text)
+            if floats:
+                d.floating_point_range = [FloatingPointRange(from_value=floats[0],
+                                                             to_value=floats[1])]
+            if ints:
+                d.integer_range = [IntegerRange(from_value=ints[0], to_value=ints[1])]
+            if ptype is not None:
+                d.type = ptype
+            return d
+
+        self.declare_parameter('topics', [''], desc(
+            'topics to record (globs allowed); empty = all suite topics',
+            ptype=ParameterType.PARAMETER_STRING_ARRAY))
+        self.declare_parameter('output', '', desc('bag directory to create (default: '
+                                                  'rosbag2_<date>-<time>)'))
+        self.declare_parameter('compression', 'zstd', desc('chunk compression: zstd, lz4, none'))
+        self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE, desc(
+            'close a chunk at this many bytes', ints=(1024, 1 << 30)))
+        self.declare_parameter('max_chunk_interval', 1.0, desc(
+            'close a chunk at this age [s]: the most a SIGKILL can lose', floats=(0.01, 60.0)))
+        self.declare_parameter('split_size', 0, desc(
+            'start a new file at this many bytes (0 = never)', ints=(0, 1 << 50)))
+        self.declare_parameter('split_duration', 0.0, desc(
+            'start a new file after this many seconds (0 = never)', floats=(0.0, 1e9)))
+        self.declare_parameter('discovery_period', 0.25, desc(
+            'look for new topics this often [s]', floats=(0.01, 60.0)))
+        self.declare_parameter('qos_depth', 1000, desc(
+            'subscription history depth: headroom for bursts', ints=(1, 1_000_000)))
+
+    def _params(self) -> dict:
+        names = ('topics', 'output', 'compression', 'chunk_size', 'max_chunk_interval',
+                 'split_size', 'split_duration', 'discovery_period', 'qos_depth')
+        p = {n: self.get_parameter(n).value for n in names}
+        p['topics'] = [t for t in (p['topics'] or []) if t]
+        if p['compression'] not in COMPRESSIONS:
+            raise BagError(f'parameter compression={p["compression"]!r}: expected one of '
+                           f'{", ".join(COMPRESSIONS)}')
+        if p['split_size'] and p['split_size'] < p['chunk_size']:
+            raise BagError(f'parameter split_size={p["split_size"]}: expected 0 or >= '
+                           f'chunk_size ({p["chunk_size"]})')
+        return p
+
+    # -- graph ---------------------------------------------------------------------------------
+
+    def _wanted(self, topic: str) -> bool:
+        return any(fnmatch.fnmatchcase(topic, pat) for pat in self._patterns)
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscriptions_by_topic or not self._wanted(topic):
+                continue
+            if len(types) != 1:
+                self.get_logger().warning(f'{topic}: {len(types)} types on the graph '
+                                          f'({", ".join(types)}); not recorded')
+                self._subscriptions_by_topic[topic] = None
+                continue
+            offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            if not offers:
+                continue  # only subscribers so far: nothing to record yet
+            self._subscribe(topic, types[0], offers)
+
+    def _subscribe(self, topic: str, type_name: str, offers: list[QoSProfile]) -> None:
+        try:
+            msg_type = import_message_type(type_name)
+            self.writer.add_topic(topic, type_name, [qos_to_dict(q) for q in offers])
+        except (BagError, ImportError, AttributeError, ValueError) as exc:
+            self.get_logger().error(f'{topic}: cannot record type {type_name} ({exc})')
+            self._subscriptions_by_topic[topic] = None
+            return
+        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offers)
+        latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        write = self.writer.write
+
+        now = time.time_ns
+
+        def on_message(data: bytes) -> None:
+            # Receive time is taken here: EventsExecutor fails ("null argument to internal
+            # routine") on raw subscriptions whose callback asks for the MessageInfo.
+            write(topic, data, now())
+
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            msg_type, topic, on_message, qos, raw=True)
+        self.get_logger().info(f'subscribed to {topic} [{type_name}]')
+
+    # -- lifecycle -----------------------------------------------------------------------------
+
+    def request_stop(self, signum: int) -> None:
+        """Called from a signal handler: only records the wish; the next tick acts on it."""
+        self._stop_signal = signum
+
+    def _tick(self) -> None:
+        self.writer.poll()
+        if self._stop_signal is not None and not self.stop_requested.done():
+            self.stop_requested.set_result(self._stop_signal)
+
+    def close_bag(self) -> None:
+        if not self.writer.closed:
+            self.writer.close()
+            counts = ', '.join(f'{t}: {n}' for t, n in self.writer.counts().items())
+            self.get_logger().info(f'closed {self.writer.path}: {self.writer.message_count} '
+                                   f'messages ({counts or "no topics"})')
+
+
+def _parse_cli(argv: Sequence[str]) -> list:
+    """Friendly flags -> ROS parameter overrides (``--ros-args -p`` works as well)."""
+    from rclpy.parameter import Parameter
+    parser = argparse.ArgumentParser(prog='recorder', description=__doc__.split('\n\n')[0])
+    parser.add_argument('-o', '--output')
+    parser.add_argument('--topics', nargs='+')
+    parser.add_argument('--compression', choices=sorted(COMPRESSIONS))
+    parser.add_argument('--chunk-size', type=int)
+    parser.add_argument('--max-chunk-interval', type=float)
+    parser.add_argument('--split-size', type=int)
+    parser.add_argument('--split-duration', type=float)
+    parser.add_argument('--qos-depth', type=int)
+    args = parser.parse_args(argv)
+    overrides = []
+    for name, value in vars(args).items():
+        if value is not None:
+            overrides.append(Parameter(name, value=value))
+    return overrides
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    from rclpy.experimental import EventsExecutor
+    from rclpy.utilities import remove_ros_args
+    overrides = _parse_cli(remove_ros_args(argv)[1:])
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        node = Recorder(parameter_overrides=overrides)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda signum, _frame: node.request_stop(signum))
+        executor = EventsExecutor()
+        executor.add_node(node)
+        # Without a timeout, EventsExecutor.spin_until_future_complete runs no callbacks at all
+        # (measured here): spin in bounded slices instead.
+        while not node.stop_requested.done():
+            executor.spin_until_future_complete(node.stop_requested, timeout_sec=1.0)
+        return 0
+    except BagError as exc:
+        print(f'recorder: error: {exc}', file=sys.stderr)
+        return 2
+    except (rclpy.exceptions.InvalidParameterValueException,
+            rclpy.exceptions.InvalidParameterTypeException) as exc:
+        print(f'recorder: error: {str(exc).splitlines()[0]}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            node.close_bag()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
