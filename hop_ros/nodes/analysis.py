@@ -19,6 +19,7 @@ wall time, so a replayed bag gives the same pairs and the same estimate.
 from __future__ import annotations
 
 import math
+import signal
 import sys
 
 import numpy as np
@@ -31,6 +32,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -44,6 +46,7 @@ RETURN_MAP_TOPIC = 'analysis/return_map'
 APEX_TYPE = 'std_msgs/msg/Float64'
 EVENT_TYPE = 'sensor_msgs/msg/JointState'
 COMPRESSIONS = ('none', 'zstd', 'lz4')
+EXECUTORS = ('events', 'single')
 # Field order of analysis/return_map (documented so subscribers need not guess).
 RETURN_MAP_FIELDS = ('n', 'S', 'yfix', 'S_stderr', 'r2', 'spread')
 
@@ -87,7 +90,7 @@ class AnalysisNode(Node):
                 'perturbed pairs (pairs starting at a release) inside the fit window needed '
                 'before the return map is published', int_range=(1, 100000))).value
         self._fit_halfwidth = self.declare_parameter(
-            'fit_halfwidth', 0.02, _descriptor(
+            'fit_halfwidth', 0.01, _descriptor(
                 'only pairs with |y_n - yfix| <= this enter the fit [m]; the return map is only '
                 'locally linear, and S is its slope at the fixed point (0 = use every pair)',
                 float_range=(0.0, 0.5))).value
@@ -249,31 +252,64 @@ def default_qos_dict(**kwargs) -> dict:
     return qos(**kwargs)
 
 
-def spin_until_shutdown(executor, context=None, period: float = 0.25) -> None:
-    """Spin until the context is shut down (Ctrl-C), in slices of ``period`` seconds.
+def spin_until_shutdown(executor, context=None, period: float = 0.25) -> int | None:
+    """Spin until SIGINT/SIGTERM (or the context is shut down); returns the signal number.
 
-    Why not ``executor.spin()``: the EventsExecutor's spin() (rclpy 9.1, Kilted) never notices
-    that SIGINT shut the context down and keeps the process alive; a bounded
-    spin_until_future_complete returns to Python, where the interrupt is raised.
+    rclpy's own signal handling must be off (``rclpy.init(signal_handler_options=
+    SignalHandlerOptions.NO)``). Why: the EventsExecutor's spin() (rclpy 9.1, Kilted) neither
+    runs timers nor notices a shut-down context, and an interrupt raised inside one of its
+    callbacks surfaces as a RuntimeError. So the handlers here only set a flag, and the executor
+    spins in bounded slices that return to Python to look at it.
     """
     from rclpy.task import Future
 
-    never = Future()
-    while rclpy.ok(context=context):
-        executor.spin_until_future_complete(never, timeout_sec=period)
+    caught: list[int] = []
+    stop = Future()
+
+    def on_signal(signum, _frame):
+        caught.append(signum)
+        # A busy EventsExecutor does not return at its timeout; it does return once the
+        # future it spins for is complete.
+        if not stop.done():
+            stop.set_result(signum)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while not caught and rclpy.ok(context=context):
+            executor.spin_until_future_complete(stop, timeout_sec=period)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return caught[0] if caught else None
 
 
 def main(args=None) -> int:
-    # rclpy.init installs the SIGINT handler: Ctrl-C shuts the context down, spin returns, and
-    # the finally block closes the bag.
-    rclpy.init(args=args)
+    # Ctrl-C/SIGTERM end spin_until_shutdown (our handlers, see there); the finally block then
+    # closes the bag.
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv if args is None else args)
+    rest = remove_ros_args(argv)[1:]
+    # One option besides the ROS arguments, as every hop_ros node: --executor events|single.
+    kind = 'events'
+    if rest[:1] == ['--executor'] and len(rest) == 2 and rest[1] in EXECUTORS:
+        kind = rest[1]
+    elif rest:
+        print(f'{NODE_NAME}: arguments {" ".join(rest)!r}: expected only --executor '
+              f'{"|".join(EXECUTORS)} before --ros-args', file=sys.stderr)
+        return 2
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     status = 0
     try:
         node = AnalysisNode()
-        # The EventsExecutor, as the other nodes' main() use: it drains DDS fastest here.
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor()
+        if kind == 'events':
+            # The EventsExecutor, as the other nodes' main() use: it drains DDS fastest here.
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            from rclpy.executors import SingleThreadedExecutor
+            executor = SingleThreadedExecutor()
         executor.add_node(node)
         spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):

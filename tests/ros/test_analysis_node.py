@@ -174,7 +174,8 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
 
     bag = tmp_path / 'apexes'
     proc = spawn([sys.executable, '-m', 'hop_ros.nodes.analysis', '--ros-args',
-                  '-p', f'output:={bag}', '-p', 'min_pairs:=3', '-p', 'compression:=zstd'],
+                  '-p', f'output:={bag}', '-p', 'min_pairs:=3', '-p', 'compression:=zstd',
+                  '-p', 'fit_halfwidth:=0.03'],
                  name='analysis', env=child_env(spawn.env))
     obs = Observer(ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
@@ -206,7 +207,7 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
 
     # Replay: the recorded bytes, published to a fresh analysis node, give the same estimate.
     replayed = AnalysisNode(context=ros_context, parameter_overrides=[
-        Parameter('min_pairs', value=3)])
+        Parameter('min_pairs', value=3), Parameter('fit_halfwidth', value=0.03)])
     obs2 = Observer(ros_context, name='observer2')
     executor2 = SingleThreadedExecutor(context=ros_context)
     executor2.add_node(replayed)
