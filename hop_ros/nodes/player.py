@@ -1,0 +1,255 @@
+"""player: replay a bag's topics onto the graph, paced by their recorded (log) times.
+
+Each topic is offered with the QoS its publishers offered when it was recorded (as rosbag2 does:
+the recorded profile if all publishers agreed, else the default). With ``clock`` > 0 the player
+publishes ``/clock`` at that rate with the playback time (the bag's log time), so nodes with
+``use_sim_time`` follow the bag; a recorded ``/clock`` topic is then not replayed, so there is
+one time source. The bytes published are the recorded CDR bytes, never re-serialized.
+
+    player BAG [--rate R] [--loop] [--topics T ...] [--start-offset S] [--clock HZ]
+               [--delay S] [--wait-for-subscribers N] [--allow-truncated] [--ros-args ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from hop_ros.bag.errors import BagError
+from hop_ros.bag.reader import TopicSpec, bag_topics, read_bag
+from hop_ros.nodes.recorder import import_message_type
+
+CLOCK_TOPIC = '/clock'
+_COMPAT_KEYS = ('reliability', 'durability', 'deadline', 'liveliness', 'liveliness_lease_duration')
+
+
+def qos_from_offers(offers: list[dict], depth_override: int = 0) -> QoSProfile:
+    """rosbag2's choice: the recorded profile if all offers agree on compatibility, else default."""
+    qos = QoSProfile(depth=10)
+    if offers and all(all(o.get(k) == offers[0].get(k) for k in _COMPAT_KEYS) for o in offers):
+        first = offers[0]
+        keep_all = first.get('history') == 'keep_all'
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
+            depth=max(1, int(first.get('depth', 10) or 10)),
+            reliability=(ReliabilityPolicy.BEST_EFFORT if first.get('reliability') == 'best_effort'
+                         else ReliabilityPolicy.RELIABLE),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL
+                        if first.get('durability') == 'transient_local'
+                        else DurabilityPolicy.VOLATILE))
+    if depth_override:
+        qos.history = HistoryPolicy.KEEP_LAST
+        qos.depth = depth_override
+    return qos
+
+
+class Player(Node):
+    """Publishes a bag's messages at their recorded pace (times ``rate``)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('player', **kwargs)
+        self._declare()
+        p = {n: self.get_parameter(n).value for n in (
+            'bag', 'rate', 'loop', 'topics', 'start_offset', 'clock', 'delay',
+            'wait_for_subscribers', 'wait_timeout', 'allow_truncated', 'qos_depth')}
+        if not p['bag']:
+            raise BagError('parameter bag is empty: expected a bag directory or .mcap file')
+        self.p = p
+        wanted = [t for t in (p['topics'] or []) if t]
+        self._wanted = {self.resolve_topic_name(t) for t in wanted} or None
+        specs = bag_topics(p['bag'], allow_truncated=p['allow_truncated'])
+        if self._wanted:
+            unknown = sorted(self._wanted - {s.name for s in specs})
+            if unknown:
+                raise BagError(f'topics {", ".join(unknown)}: not in bag {p["bag"]} (it has '
+                               f'{", ".join(s.name for s in specs)})')
+        self._pubs: dict[str, object] = {}
+        for spec in specs:
+            if self._wanted is not None and spec.name not in self._wanted:
+                continue
+            if p['clock'] > 0 and spec.name == CLOCK_TOPIC:
+                self.get_logger().info('not replaying the recorded /clock: publishing our own')
+                continue
+            self._add_publisher(spec)
+        self._clock_pub = None
+        if p['clock'] > 0:
+            from rosgraph_msgs.msg import Clock
+            self._clock_msg = Clock()
+            self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
+
+    def _declare(self) -> None:
+        def d(text, floats=None, ints=None, ptype=None):
+            desc = ParameterDescriptor(description=text)
+            if floats:
+                desc.floating_point_range = [FloatingPointRange(from_value=floats[0],
+                                                                to_value=floats[1])]
+            if ints:
+                desc.integer_range = [IntegerRange(from_value=ints[0], to_value=ints[1])]
+            if ptype is not None:
+                desc.type = ptype
+            return desc
+        self.declare_parameter('bag', '', d('bag directory or .mcap file to replay'))
+        self.declare_parameter('rate', 1.0, d('playback speed factor', floats=(0.001, 1000.0)))
+        self.declare_parameter('loop', False, d('start over at the end'))
+        self.declare_parameter('topics', [''], d('topics to replay (empty = all)',
+                                                 ptype=ParameterType.PARAMETER_STRING_ARRAY))
+        self.declare_parameter('start_offset', 0.0, d('skip this many seconds of the bag',
+                                                      floats=(0.0, 1e9)))
+        self.declare_parameter('clock', 0.0, d('publish /clock at this rate [Hz] (0 = off)',
+                                               floats=(0.0, 10000.0)))
+        self.declare_parameter('delay', 0.0, d('wait this long before playing [s]',
+                                               floats=(0.0, 3600.0)))
+        self.declare_parameter('wait_for_subscribers', 0, d(
+            'before playing, wait until this many subscriptions (summed over the replayed '
+            'topics) have matched', ints=(0, 10000)))
+        self.declare_parameter('wait_timeout', 10.0, d('give up waiting for subscribers [s]',
+                                                       floats=(0.0, 3600.0)))
+        self.declare_parameter('allow_truncated', False, d(
+            'replay the readable prefix of files a killed recorder left unfinished'))
+        self.declare_parameter('qos_depth', 0, d('publisher depth (0 = as recorded)',
+                                                 ints=(0, 1_000_000)))
+
+    def _add_publisher(self, spec: TopicSpec) -> None:
+        try:
+            msg_type = import_message_type(spec.type_name)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warning(f'{spec.name}: type {spec.type_name!r} is not installed; '
+                                      'not replayed')
+            return
+        qos = qos_from_offers(spec.offered_qos_profiles, self.p['qos_depth'])
+        self._pubs[spec.name] = self.create_publisher(msg_type, spec.name, qos)
+
+    # -- playback ------------------------------------------------------------------------------
+
+    def _matched(self) -> int:
+        return sum(pub.get_subscription_count() for pub in self._pubs.values())
+
+    def wait_to_start(self) -> None:
+        need = self.p['wait_for_subscribers']
+        deadline = time.monotonic() + self.p['wait_timeout']
+        while need and self._matched() < need and time.monotonic() < deadline and rclpy.ok():
+            time.sleep(0.01)
+        if need and self._matched() < need:
+            self.get_logger().warning(f'only {self._matched()} of {need} subscriptions matched '
+                                      f'after {self.p["wait_timeout"]} s; playing anyway')
+        if self.p['delay']:
+            time.sleep(self.p['delay'])
+
+    def _publish_clock(self, bag_ns: int) -> None:
+        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(bag_ns, 1_000_000_000)
+        self._clock_pub.publish(self._clock_msg)
+
+    def play_once(self) -> int:
+        """One pass over the bag; returns the number of messages published."""
+        rate = self.p['rate']
+        clock_period = 1.0 / self.p['clock'] if self.p['clock'] > 0 else None
+        topics = list(self._pubs)
+        messages = read_bag(self.p['bag'], topics=topics,
+                            allow_truncated=self.p['allow_truncated'])
+        start_ns = None
+        first_ns = None
+        wall0 = 0.0
+        next_clock = 0.0
+        sent = 0
+        for msg in messages:
+            if not rclpy.ok():
+                break
+            if first_ns is None:
+                first_ns = msg.log_time_ns
+                start_ns = first_ns + int(self.p['start_offset'] * 1e9)
+                wall0 = time.monotonic()
+                next_clock = wall0
+            if msg.log_time_ns < start_ns:
+                continue
+            target = wall0 + (msg.log_time_ns - start_ns) / 1e9 / rate
+            while True:
+                now = time.monotonic()
+                if clock_period is not None and now >= next_clock:
+                    self._publish_clock(start_ns + int((now - wall0) * rate * 1e9))
+                    next_clock += clock_period
+                    if next_clock < now:
+                        next_clock = now + clock_period
+                if now >= target:
+                    break
+                wake = target if clock_period is None else min(target, next_clock)
+                time.sleep(max(0.0, wake - now))
+            if clock_period is not None:
+                # The clock never runs behind a message it is about to carry.
+                self._publish_clock(msg.log_time_ns)
+            self._pubs[msg.topic].publish(msg.data)
+            sent += 1
+        return sent
+
+    def finish(self, timeout: float = 5.0) -> None:
+        """Give reliable subscribers the chance to receive the last messages."""
+        for pub in self._pubs.values():
+            try:
+                pub.wait_for_all_acked(Duration(seconds=timeout))
+            except Exception:  # noqa: BLE001 - best-effort on the way out
+                pass
+
+
+def _parse_cli(argv: Sequence[str]) -> list:
+    from rclpy.parameter import Parameter
+    parser = argparse.ArgumentParser(prog='player', description=__doc__.split('\n\n')[0])
+    parser.add_argument('bag', nargs='?')
+    parser.add_argument('--rate', type=float)
+    parser.add_argument('--loop', action='store_true', default=None)
+    parser.add_argument('--topics', nargs='+')
+    parser.add_argument('--start-offset', type=float)
+    parser.add_argument('--clock', type=float, nargs='?', const=100.0,
+                        help='publish /clock (default 100 Hz)')
+    parser.add_argument('--delay', type=float)
+    parser.add_argument('--wait-for-subscribers', type=int)
+    parser.add_argument('--wait-timeout', type=float)
+    parser.add_argument('--allow-truncated', action='store_true', default=None)
+    parser.add_argument('--qos-depth', type=int)
+    args = parser.parse_args(argv)
+    return [Parameter(name, value=value) for name, value in vars(args).items()
+            if value is not None]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    from rclpy.utilities import remove_ros_args
+    overrides = _parse_cli(remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = Player(parameter_overrides=overrides)
+        node.wait_to_start()
+        total = 0
+        while rclpy.ok():
+            sent = node.play_once()
+            total += sent
+            if not node.p['loop'] or sent == 0:
+                break
+        node.finish()
+        node.get_logger().info(f'played {total} messages from {node.p["bag"]}')
+        return 0
+    except BagError as exc:
+        print(f'player: error: {exc}', file=sys.stderr)
+        return 2
+    except (rclpy.exceptions.InvalidParameterValueException,
+            rclpy.exceptions.InvalidParameterTypeException) as exc:
+        print(f'player: error: {str(exc).splitlines()[0]}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
