@@ -91,8 +91,11 @@ def _cmd_analyze(args) -> int:
 def _cmd_reproduce(args) -> int:
     from hop_ros.reproduce import format_choices, format_tables, model_choices, reproduce
 
+    if args.unconstrained != 'hold' and not args.optimize:
+        raise CliError(f'--unconstrained {args.unconstrained}: only meaningful with --optimize '
+                       f'(the committed patterns are made with hold)')
     rep = reproduce(optimize=args.optimize, seed=args.seed, repetitions=args.repetitions,
-                    progress=None if args.progress else False,
+                    progress=None if args.progress else False, unconstrained=args.unconstrained,
                     save_dir=Path(args.save_patterns) if args.save_patterns else None)
     print(format_tables(rep))
     choices = model_choices()
@@ -145,6 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--repetitions', type=int, default=3)
     p.add_argument('--save-patterns', help='with --optimize: write the patterns to this directory')
+    p.add_argument('--unconstrained', choices=('hold', 'keep'), default='hold',
+                   help='with --optimize: what to do with genes no stance used (default hold)')
     p.add_argument('--json', help='write the results as JSON to this file')
     p.add_argument('--figures', help='write PNG figures to this directory')
     p.add_argument('--progress', action='store_true')

@@ -44,13 +44,14 @@ class Reproduction:
 
 def optimal_patterns(optimize: bool = False, seed: int = 0, repetitions: int = 3,
                      params: Params | None = None, progress: bool | None = None,
-                     save_dir: Path | None = None) -> dict[str, Pattern]:
+                     save_dir: Path | None = None, unconstrained: str = 'hold'
+                     ) -> dict[str, Pattern]:
     """The nine optimal patterns: committed ones, or re-optimised (best of ``repetitions``)."""
     patterns = {}
     for fl, fv in MODELS:
         if optimize:
             pat = optimize_pattern(fl, fv, seed=seed, repetitions=repetitions, params=params,
-                                   progress=progress)
+                                   progress=progress, unconstrained=unconstrained)
             if save_dir is not None:
                 save_pattern(pat, Path(save_dir) / f'{fl}_{fv}.yaml')
         else:
@@ -67,9 +68,10 @@ def the_mean_pattern(patterns: dict[str, Pattern]) -> Pattern:
 
 def reproduce(optimize: bool = False, seed: int = 0, repetitions: int = 3,
               params: Params | None = None, progress: bool | None = None,
-              save_dir: Path | None = None) -> Reproduction:
+              save_dir: Path | None = None, unconstrained: str = 'hold') -> Reproduction:
     params = params or Params()
-    patterns = optimal_patterns(optimize, seed, repetitions, params, progress, save_dir)
+    patterns = optimal_patterns(optimize, seed, repetitions, params, progress, save_dir,
+                                unconstrained)
     mean = the_mean_pattern(patterns)
     if save_dir is not None:
         save_pattern(mean, Path(save_dir) / MEAN_PATTERN_FILE)
