@@ -23,8 +23,8 @@ Modes (read-only parameter ``mode``):
   the force used is the answer for the step if it came in time, else the last force received
   (held), counted and warned about.
 
-The run starts when ``hopper/state`` has ``min_subscribers`` matched subscriptions (and, in
-lockstep, ``muscle/force`` a publisher), and ends by itself after ``max_hops`` apexes or
+The run starts ``start_delay`` s after ``hopper/state`` has ``min_subscribers`` matched
+subscriptions (and, in lockstep, ``muscle/force`` a publisher), and ends by itself after ``max_hops`` apexes or
 ``max_sim_time`` seconds (0 = unlimited) or if the state stops being finite.
 
 For a runner that composes nodes in one process: ``node.done`` is an rclpy Future completed with
@@ -98,6 +98,10 @@ class SimulatorNode(Node):
             self, 'min_subscribers', 1, 0, 1000,
             'Start once hopper/state has this many matched subscriptions (e.g. 2 to wait for '
             'the actuator and the activation_pattern node).')
+        self._start_delay = declare_float(
+            self, 'start_delay', 0.25, 0.0, 60.0,
+            'Seconds to wait once the start condition holds, so that the other nodes\' own '
+            'connections (activation_pattern -> actuator) are matched too.')
         params_file = declare_string(
             self, 'params_file', '',
             'Model parameter YAML (L0, m, g, ground_clamp are used here); empty = the '
@@ -133,6 +137,7 @@ class SimulatorNode(Node):
         self.done = Future()
         self._pending_reset = False
         self._sent_wall = 0.0
+        self._ready_since: float | None = None
         self._wall0 = 0.0
         self._force_publishers = 0
         self._state_subscribers = 0
@@ -178,6 +183,7 @@ class SimulatorNode(Node):
         self._max_hops = values.get('max_hops', self._max_hops)
         self._max_sim_time = values.get('max_sim_time', self._max_sim_time)
         self._min_subscribers = values.get('min_subscribers', self._min_subscribers)
+        self._start_delay = values.get('start_delay', self._start_delay)
 
     # -- the loop ---------------------------------------------------------------------------
 
@@ -189,8 +195,13 @@ class SimulatorNode(Node):
         appeared = subscribers > self._state_subscribers or publishers > self._force_publishers
         self._state_subscribers, self._force_publishers = subscribers, publishers
         if not self.started:
-            if subscribers >= self._min_subscribers and (
-                    self._mode == 'realtime' or publishers >= 1):
+            ready = subscribers >= self._min_subscribers and (
+                self._mode == 'realtime' or publishers >= 1)
+            if not ready:
+                self._ready_since = None
+            elif self._ready_since is None:
+                self._ready_since = time.monotonic()
+            elif time.monotonic() - self._ready_since >= self._start_delay:
                 self._start()
             return
         if self._mode != 'lockstep':

@@ -64,7 +64,8 @@ def run_composed(tools, context, fl, fv, pattern, release=1.1, n_hops=N_HOPS, re
         executor.shutdown()
 
 
-def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, observer, pattern_file):
+def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, spawn, observer,
+                                                   pattern_file):
     """Three node processes with their config files; every apex equals the core's sampled mode."""
     spin_until, wait_exit = tools.spin_until, tools.wait_exit
     obs, executor = observer
@@ -90,6 +91,18 @@ def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, observer, p
     assert [e[0] for e in obs.events[1:]] == ['apex'] * N_HOPS
     stamps = sorted({s[0] for s in obs.states})
     assert stamps == list(range(0, stamps[-1] + 1, 1_000_000))
+
+    # The activation used for each step (muscle/force.position) is A(t_k - t_apex) of the
+    # pattern, t_apex from the announced apexes: the stamped look-ahead never fell back.
+    from hop_ros.model.activation import activation_at
+    genes = pattern_file_genes(pattern)
+    apex_times = [e[2] / 1e9 for e in obs.events]           # release (0) and the apexes
+    assert len(obs.forces) > 1000
+    for ns, used, _ in obs.forces:
+        t = ns / 1e9
+        t_apex = max(ta for ta in apex_times if ta <= t)
+        assert abs(used - activation_at(genes, 0.025, t - t_apex)) < 1e-6, (t, used)
+    assert 'no muscle/activation_stamped' not in spawn.output(act)
 
     # Against the continuous model, the first hop differs by the sampling effect MODEL.md
     # describes (millimetres at 1 kHz; the exact number is in the report).
