@@ -3,9 +3,9 @@
 Run: .venv/bin/python bench/bench_model.py [--quick]
 
 1. Cycles per second of hop_ros.model.simulate_cycles against a plain per-cycle
-   scipy.integrate.solve_ivp baseline (RK45, the paper's ODE45, rtol 1e-10, atol 1e-12, max step
-   1 ms, take-off as a terminal event), on the same (pattern, release height) pairs, run side by
-   side in this process; the baseline's y1 must agree to 1e-7 m.
+   scipy.integrate.solve_ivp baseline (one call per stance, RK45 -- the paper's ODE45 --, rtol
+   1e-10, atol 1e-12, take-off as a terminal event), on the same (pattern, release height) pairs,
+   run side by side in this process; the baseline's y1 must agree to 1e-7 m.
 2. Wall time of the full paper protocol: 9 models x 3 GA repetitions (200 x 100), return maps,
    fixed points, convergence, and Table 3 with the mean pattern.
 """
@@ -22,18 +22,22 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from hop_ros.model.activation import load_pattern  # noqa: E402
 from hop_ros.model.batch import simulate_cycles  # noqa: E402
 from hop_ros.model.hopper import reference_cycle  # noqa: E402
+from hop_ros.paths import pattern_path  # noqa: E402
 from hop_ros.reproduce import MODELS, reproduce  # noqa: E402
 
 
-def workload(n: int, seed: int = 0):
-    """GA-like individuals: low activation early, mostly high later, random levels in between."""
+def workload(fl: str, fv: str, n: int, seed: int = 0):
+    """What the GA evaluates once it has converged: the model's optimal pattern with one gene in
+    five re-drawn (its mutation operator), released from 1.01 ... 1.20 m."""
     rng = np.random.default_rng(seed)
     levels = np.array([0, 0.25, 0.5, 0.75, 1.0])
-    genes = levels[rng.integers(0, 5, size=(n, 32))]
-    genes[:, :4] = np.minimum(genes[:, :4], 0.25)
-    genes[:, 10:] = np.maximum(genes[:, 10:], 0.75)
+    base = load_pattern(pattern_path(fl, fv)).genes
+    genes = np.tile(base, (n, 1))
+    hit = rng.random(genes.shape) < 0.2
+    genes = np.where(hit, levels[rng.integers(0, 5, size=genes.shape)], genes)
     y0 = rng.uniform(1.01, 1.20, n)
     return genes, y0
 
@@ -45,14 +49,15 @@ def bench_cycles(n_fast: int, n_base: int) -> None:
     count_fast = count_base = 0
     worst = 0.0
     for fl, fv in MODELS:
-        genes, y0 = workload(n_fast)
+        genes, y0 = workload(fl, fv, n_fast)
         simulate_cycles(fl, fv, genes[:2], y0[:2])          # compile / load cache first
         t = time.perf_counter()
         res = simulate_cycles(fl, fv, genes, y0)
         total_fast += time.perf_counter() - t
         count_fast += n_fast
         t = time.perf_counter()
-        base = [reference_cycle(fl, fv, genes[i], y0[i], method='RK45') for i in range(n_base)]
+        base = [reference_cycle(fl, fv, genes[i], y0[i], method='RK45', max_step=np.inf,
+                                split_at_grid=False) for i in range(n_base)]
         total_base += time.perf_counter() - t
         count_base += n_base
         for i, (status, y1, _T) in enumerate(base):
