@@ -568,6 +568,7 @@ def run(cfg: SuiteConfig, log=_log_to_stderr) -> tuple[int, dict[str, Any]]:
             if status == EXIT_OK:
                 status, reason = _wait_done(cfg, children, observer, executor, stop, deadline)
         finally:
+            summary['pids'] = {c.name: c.proc.pid for c in children.children}
             codes = children.stop_all()
             summary['exit_codes'] = codes
             if observer is not None:
