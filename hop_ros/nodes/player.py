@@ -29,6 +29,9 @@ from hop_ros.bag.reader import TopicSpec, bag_topics, read_bag
 from hop_ros.nodes.recorder import import_message_type
 
 CLOCK_TOPIC = '/clock'
+# DDS discovery does not carry a writer's history depth (recorded offers say depth 0): then a
+# deep history, so a replay faster than live does not overrun a slow reliable subscriber.
+UNKNOWN_DEPTH = 1000
 _COMPAT_KEYS = ('reliability', 'durability', 'deadline', 'liveliness', 'liveliness_lease_duration')
 
 
@@ -40,7 +43,7 @@ def qos_from_offers(offers: list[dict], depth_override: int = 0) -> QoSProfile:
         keep_all = first.get('history') == 'keep_all'
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
-            depth=max(1, int(first.get('depth', 10) or 10)),
+            depth=int(first.get('depth') or 0) or UNKNOWN_DEPTH,
             reliability=(ReliabilityPolicy.BEST_EFFORT if first.get('reliability') == 'best_effort'
                          else ReliabilityPolicy.RELIABLE),
             durability=(DurabilityPolicy.TRANSIENT_LOCAL
@@ -145,6 +148,10 @@ class Player(Node):
             time.sleep(self.p['delay'])
 
     def _publish_clock(self, bag_ns: int) -> None:
+        # Within a pass bag time only moves forward (sleep overshoot must not step it back).
+        if bag_ns <= self._last_clock:
+            return
+        self._last_clock = bag_ns
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(bag_ns, 1_000_000_000)
         self._clock_pub.publish(self._clock_msg)
 
@@ -160,6 +167,7 @@ class Player(Node):
         wall0 = 0.0
         next_clock = 0.0
         sent = 0
+        self._last_clock = -1
         for msg in messages:
             if not rclpy.ok():
                 break
@@ -174,7 +182,9 @@ class Player(Node):
             while True:
                 now = time.monotonic()
                 if clock_period is not None and now >= next_clock:
-                    self._publish_clock(start_ns + int((now - wall0) * rate * 1e9))
+                    # Playback time never passes the message still to be published.
+                    self._publish_clock(min(msg.log_time_ns,
+                                            start_ns + int((now - wall0) * rate * 1e9)))
                     next_clock += clock_period
                     if next_clock < now:
                         next_clock = now + clock_period

@@ -83,6 +83,7 @@ class Recorder(Node):
                           else ('/' + t if not t.startswith('/') else t)
                           for t in (p['topics'] or SUITE_TOPICS)]
         self._depth = p['qos_depth']
+        self.drain_time = p['stop_drain']
         output = p['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.writer = BagWriter(
             output, compression=p['compression'], chunk_size=p['chunk_size'],
@@ -128,12 +129,15 @@ class Recorder(Node):
             'start a new file after this many seconds (0 = never)', floats=(0.0, 1e9)))
         self.declare_parameter('discovery_period', 0.25, desc(
             'look for new topics this often [s]', floats=(0.01, 60.0)))
+        self.declare_parameter('stop_drain', 0.3, desc(
+            'on SIGINT/SIGTERM, keep writing what already arrived for this long [s]',
+            floats=(0.0, 10.0)))
         self.declare_parameter('qos_depth', 1000, desc(
             'subscription history depth: headroom for bursts', ints=(1, 1_000_000)))
 
     def _params(self) -> dict:
         names = ('topics', 'output', 'compression', 'chunk_size', 'max_chunk_interval',
-                 'split_size', 'split_duration', 'discovery_period', 'qos_depth')
+                 'split_size', 'split_duration', 'discovery_period', 'qos_depth', 'stop_drain')
         p = {n: self.get_parameter(n).value for n in names}
         p['topics'] = [t for t in (p['topics'] or []) if t]
         if p['compression'] not in COMPRESSIONS:
@@ -246,6 +250,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         # (measured here): spin in bounded slices instead.
         while not node.stop_requested.done():
             executor.spin_until_future_complete(node.stop_requested, timeout_sec=1.0)
+        # Messages DDS already delivered are still written: drain briefly before closing.
+        executor.spin_until_future_complete(Future(), timeout_sec=node.drain_time)
         return 0
     except BagError as exc:
         print(f'recorder: error: {exc}', file=sys.stderr)
