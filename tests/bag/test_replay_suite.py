@@ -1,0 +1,89 @@
+"""A full-speed lockstep suite run, recorded with zero loss, replayed into ``analysis`` alone.
+
+Needs the other nodes of the project (``hop_ros.suite`` and ``hop_ros.nodes.analysis``);
+skipped with the reason when they are not there.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from conftest import wait_for  # noqa: E402
+from hop_ros.bag.reader import read_bag  # noqa: E402
+
+MISSING = [m for m in ('hop_ros.suite', 'hop_ros.nodes.analysis')
+           if importlib.util.find_spec(m) is None]
+pytestmark = pytest.mark.skipif(bool(MISSING), reason=f'needs {", ".join(MISSING)}')
+SUITE_ARGS = ['--hops', '16', '--perturb-every', '2', '--min-pairs', '2',
+              '--fit-halfwidth', '0.01', '--mode', 'lockstep']
+
+
+def _stamps(bag, topic):
+    out = []
+    for m in read_bag(bag, topics=[topic]):
+        d = m.decode()
+        t = d.clock if topic == '/clock' else d.header.stamp
+        out.append(t.sec * 10**9 + t.nanosec)
+    return np.array(out)
+
+
+def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child_env,
+                                                                   ros_domain, ros_context,
+                                                                   tmp_path):
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64MultiArray
+
+    from hop_ros.nodes.analysis import EVENT_QOS, RETURN_MAP_TOPIC
+    bag = tmp_path / 'run'
+    rec = spawn([sys.executable, '-m', 'hop_ros.nodes.recorder', '-o', str(bag)],
+                name='recorder', env=child_env)
+    summary_file = tmp_path / 'summary.json'
+    suite = spawn([sys.executable, '-m', 'hop_ros.suite', *SUITE_ARGS, '--domain-id',
+                   str(ros_domain), '--summary-json', str(summary_file), '-q',
+                   '--timeout', '100'], name='suite', env=child_env)
+    assert suite.wait(timeout=120) == 0, spawn.output(suite)
+    rec.send_signal(2)
+    assert rec.wait(timeout=20) == 0, spawn.output(rec)
+    summary = json.loads(summary_file.read_text())
+    assert summary['S'] is not None, summary['status']
+    period = int(round(summary['parameters']['simulator']['control_period'] * 1e9))
+
+    # Zero loss: every lockstep step's state and clock is in the bag, and every apex event.
+    for topic in ('/hopper/state', '/clock'):
+        stamps = _stamps(bag, topic)
+        assert len(stamps) > 1000 and set(np.diff(stamps)) == {period}, topic
+    events = [m.decode() for m in read_bag(bag, topics=['/hopper/apex_event'])]
+    assert [(e.name[0], e.position[0]) for e in events] == \
+        [(e['kind'], e['height']) for e in summary['events']]
+    live = [list(m.decode().data) for m in read_bag(bag, topics=['/analysis/return_map'])]
+    assert live and live[-1][1] == summary['S']
+
+    # Replay the apex events alone into a fresh analysis node: the same estimates, exactly.
+    params = summary['parameters']['analysis']
+    analysis = spawn([sys.executable, '-m', 'hop_ros.nodes.analysis', '--ros-args',
+                      '-p', f'min_pairs:={params["min_pairs"]}',
+                      '-p', f'fit_halfwidth:={float(params["fit_halfwidth"])}'],
+                     name='analysis', env=child_env)
+    node = rclpy.create_node('replay_probe', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    replayed = []
+    node.create_subscription(Float64MultiArray, RETURN_MAP_TOPIC,
+                             lambda m: replayed.append(list(m.data)), EVENT_QOS)
+    assert wait_for(lambda: node.count_publishers(RETURN_MAP_TOPIC) >= 1, 20, spin=executor)
+    player = spawn([sys.executable, '-m', 'hop_ros.nodes.player', str(bag), '--topics',
+                    '/hopper/apex_event', '--rate', '5', '--wait-for-subscribers', '1'],
+                   name='player', env=child_env)
+    assert wait_for(lambda: len(replayed) >= len(live) or analysis.poll() is not None,
+                    60, spin=executor), spawn.output(analysis) + spawn.output(player)
+    assert player.wait(timeout=30) == 0, spawn.output(player)
+    assert replayed == live
+    executor.shutdown()
+    node.destroy_node()
