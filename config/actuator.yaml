@@ -17,5 +17,5 @@
     k: 10.0                   # [1/m] linear force-length slope
     mu: 0.25                  # [s/m] linear force-velocity slope
     activation_sync: true     # pair each state with the activation stamped for its step
-    activation_timeout: 0.1   # [s] longest wait for that activation, then the latest value
+    activation_timeout: 2.0   # [s] longest wait for that activation, then the latest value
     initial_activation: 0.0   # activation before the first valid message (0.0 ... 1.0)

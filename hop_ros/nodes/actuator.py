@@ -83,9 +83,11 @@ class ActuatorNode(Node):
             f'Answer the state stamped t with the activation stamped t from '
             f'{ACTIVATION_STAMPED_TOPIC} when that topic has a publisher (bounded wait).')
         self._timeout = declare_float(
-            self, 'activation_timeout', 0.1, 0.0, 60.0,
+            self, 'activation_timeout', 2.0, 0.0, 60.0,
             'Longest wait [s] for the stamped activation of a state before the latest value '
-            'is used instead.')
+            'is used instead. Generous: on a loaded machine a process can be descheduled for '
+            'tens of ms, and a fallback changes the physics of that step. Use a small value '
+            '(or activation_sync false) against a real-time loop.')
         self._activation = declare_float(
             self, 'initial_activation', 0.0, 0.0, 1.0,
             'Activation used until the first valid activation message.')
@@ -198,7 +200,10 @@ class ActuatorNode(Node):
         if self._sync:
             a = self._stamped.get(stamp_ns(msg.header.stamp))
             if a is None and self._stamped_sub.get_publisher_count() > 0:
-                if self._pending is not None:
+                pending = self._pending
+                if pending is not None:
+                    if pending.header.stamp == msg.header.stamp:
+                        return   # the same state re-sent: still waiting for its activation
                     self._answer_late()
                 self._pending = msg
                 self._pending_deadline = time.monotonic() + self._timeout

@@ -12,6 +12,7 @@ which :func:`run_node` turns into one log line and a non-zero exit status.
 from __future__ import annotations
 
 import math
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -184,16 +185,36 @@ def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
         # spin(), spin_once() or an unbounded spin_until_future_complete() (measured here).
         while not done.done() and rclpy.ok():
             executor.spin_until_future_complete(done, timeout_sec=SPIN_SLICE)
+        if done.done():
+            # The run ended by itself: let the last events reach every reader before the
+            # process (and with it the reliable writers' resend buffers) goes away.
+            flush(node)
     except (StartupError, ModelInputError, ParameterException) as exc:
         _log_error(node, name, _one_line(exc))
         status = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # A second Ctrl-C (or a wrapper forwarding the signal again) must not interrupt the
+        # teardown half-way: that aborts inside the middleware instead of exiting.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return status
+
+
+def flush(node, timeout: float = 2.0) -> None:
+    """Wait (bounded) until every reader has acknowledged what ``node`` published."""
+    import time
+
+    from rclpy.duration import Duration
+    end = time.monotonic() + timeout
+    for publisher in node.publishers:
+        left = end - time.monotonic()
+        if left <= 0:
+            break
+        publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
 
 def _one_line(exc: BaseException) -> str:

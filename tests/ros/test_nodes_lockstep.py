@@ -85,12 +85,13 @@ def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, spawn, obse
     assert live.shape == sampled.shape == (N_HOPS,)
     assert np.max(np.abs(live - sampled)) <= 1e-6, (live, sampled)
 
-    # The events and the states tell the same story: one 'release' at t = 0, then apexes at
-    # increasing times; states stamped k * Ts for every k, none missing, none duplicated.
+    # The events tell the same story: one 'release' at t = 0, then apexes at increasing times.
+    # States are stamped k * Ts_ns exactly. (A passive listener slower than the loop may miss
+    # states, KEEP_LAST; the loop itself cannot, and the apex equality above is the proof.)
     assert obs.events[0][:2] == ('release', 1.1) and obs.events[0][2] == 0
     assert [e[0] for e in obs.events[1:]] == ['apex'] * N_HOPS
-    stamps = sorted({s[0] for s in obs.states})
-    assert stamps == list(range(0, stamps[-1] + 1, 1_000_000))
+    assert all(b[2] > a[2] for a, b in zip(obs.events, obs.events[1:]))
+    assert obs.states and all(s[0] % 1_000_000 == 0 for s in obs.states)
 
     # The activation used for each step (muscle/force.position) is A(t_k - t_apex) of the
     # pattern, t_apex from the announced apexes: the stamped look-ahead never fell back.
