@@ -105,10 +105,11 @@ def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, spawn, obse
         assert abs(used - activation_at(genes, 0.025, t - t_apex)) < 1e-6, (t, used)
     assert 'no muscle/activation_stamped' not in spawn.output(act)
 
-    # Against the continuous model, the first hop differs by the sampling effect MODEL.md
-    # describes (millimetres at 1 kHz; the exact number is in the report).
+    # Against the continuous model the first hop is higher by the sampling effect (MODEL.md,
+    # "Sampling matters"): +0.66 mm for this ramp at 1 kHz (+0.63 mm for the committed GA
+    # pattern from its fixed point), first order in Ts (0.33 mm at 2 kHz, 0.065 mm at 10 kHz).
     continuous = simulate_cycles('hill', 'hill', pattern_file_genes(pattern), 1.1).y1[0]
-    assert 1e-5 < abs(live[0] - continuous) < 5e-3
+    assert 3e-4 < live[0] - continuous < 1.5e-3
 
 
 def pattern_file_genes(path):
