@@ -9,8 +9,9 @@ is piecewise constant), there is no internal integration step to choose: the con
 the only time step, and no ``integration_step`` parameter is declared.
 
 Per step, in this order: ``hopper/apex_event`` (+ ``hopper/apex``) for every apex inside the
-step, the ``release`` event if a reset is applied at the new boundary, ``/clock`` = t_{k+1},
-``hopper/state`` k+1 (effort: the ground force the held F_k transmits at t_{k+1}, 0 in flight).
+step, the ``release`` event if a reset is applied at the new boundary, ``hopper/state`` k+1
+(effort: the ground force the held F_k transmits at t_{k+1}, 0 in flight), then ``/clock`` =
+t_{k+1} (after the state, to keep it off the critical path; only while /clock has subscribers).
 
 Modes (read-only parameter ``mode``):
 
@@ -138,6 +139,7 @@ class SimulatorNode(Node):
         self._pending_reset = False
         self._sent_wall = 0.0
         self._ready_since: float | None = None
+        self._clock_listeners = 0
         self._wall0 = 0.0
         self._force_publishers = 0
         self._state_subscribers = 0
@@ -190,6 +192,7 @@ class SimulatorNode(Node):
     def _supervise(self) -> None:
         if self.finished:
             return
+        self._clock_listeners = self._clock_pub.get_subscription_count()
         subscribers = self._state_pub.get_subscription_count()
         publishers = self._force_sub.get_publisher_count()
         appeared = subscribers > self._state_subscribers or publishers > self._force_publishers
@@ -309,9 +312,6 @@ class SimulatorNode(Node):
         # The messages are reused (publish serialises at once): building fresh ones costs more
         # than the rest of a step.
         sec, nanosec = divmod(self.step * self._ts_ns, 1_000_000_000)
-        stamp = self._clock_msg.clock
-        stamp.sec, stamp.nanosec = sec, nanosec
-        self._clock_pub.publish(self._clock_msg)
         msg = self._state_msg
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
         on_ground = self._y < self._p[_L0] or (self._y == self._p[_L0] and self._v <= 0.0)
@@ -320,6 +320,12 @@ class SimulatorNode(Node):
         msg.effort[0] = float(ground_force(self._held_force, self._p)) if on_ground else 0.0
         self._state_pub.publish(msg)
         self._sent_wall = time.monotonic()
+        # After the state, so it is off the critical path; skipped while nobody listens (the
+        # supervisor refreshes the count at 50 Hz).
+        if self._clock_listeners:
+            stamp = self._clock_msg.clock
+            stamp.sec, stamp.nanosec = sec, nanosec
+            self._clock_pub.publish(self._clock_msg)
 
     def _finish(self, reason: str) -> None:
         self.finished = True
