@@ -24,7 +24,6 @@ flight steps, where the activation has no physical effect (no ground force in fl
 
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from pathlib import Path
 

@@ -25,11 +25,15 @@ Modes (read-only parameter ``mode``):
   (held), counted and warned about.
 
 The run starts ``start_delay`` s after ``hopper/state`` has ``min_subscribers`` matched
-subscriptions (and, in lockstep, ``muscle/force`` a publisher), and ends by itself after ``max_hops`` apexes or
-``max_sim_time`` seconds (0 = unlimited) or if the state stops being finite.
+subscriptions (and, in lockstep, ``muscle/force`` a publisher), and ends by itself after
+``max_hops`` apexes or ``max_sim_time`` seconds (0 = unlimited) or if the state stops being
+finite.
 
 For a runner that composes nodes in one process: ``node.done`` is an rclpy Future completed with
-the reason string when the run ends (spin_until_future_complete on it); ``node.finished``,
+the reason string when the run ends. Spin with ``spin_until_future_complete(node.done,
+timeout_sec=0.5)`` in a loop: the EventsExecutor of these wheels delivers nothing from
+``spin()``, ``spin_once()`` or an unbounded ``spin_until_future_complete`` (measured). Set
+``start_delay`` 0.0 when composing (all links are local). ``node.finished``,
 ``node.stalled`` (lockstep: waiting longer than step_timeout), ``node.step`` (the k being
 waited for), ``node.apex_count`` and ``node.apexes`` (list of (time, height)) are plain
 attributes. ``main()`` exits 0 when the run ends.

@@ -9,7 +9,6 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-from rcl_interfaces.msg import ParameterValue  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
@@ -141,7 +140,8 @@ def test_runtime_parameter_changes(tools, ros_context):
 
         result = set_one('fl_model', 'quadratic')
         assert not result.successful
-        assert "fl_model='quadratic'" in result.reason and 'constant, linear, hill' in result.reason
+        assert "fl_model='quadratic'" in result.reason
+        assert 'constant, linear, hill' in result.reason
         result = set_one('Lopt', 1.2)
         assert not result.successful and 'Lopt' in result.reason
         result = set_one('Fmax', -5.0)           # outside the descriptor's range
@@ -151,7 +151,6 @@ def test_runtime_parameter_changes(tools, ros_context):
         result = set_one('fv_model', 'linear')
         assert result.successful
         assert actuator._law.name == 'M[hill,linear]'
-        assert isinstance(ParameterValue(), ParameterValue)
     finally:
         for node in (actuator, client_node):
             executor.remove_node(node)
