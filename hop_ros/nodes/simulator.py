@@ -32,8 +32,8 @@ finite.
 For a runner that composes nodes in one process: ``node.done`` is an rclpy Future completed with
 the reason string when the run ends. Spin with ``spin_until_future_complete(node.done,
 timeout_sec=0.5)`` in a loop: the EventsExecutor of these wheels delivers nothing from
-``spin()``, ``spin_once()`` or an unbounded ``spin_until_future_complete`` (measured). Set
-``start_delay`` 0.0 when composing (all links are local). ``node.finished``,
+``spin()``, ``spin_once()`` or an unbounded ``spin_until_future_complete`` (measured). Keep
+``start_delay``: nodes in one process still discover each other through DDS. ``node.finished``,
 ``node.stalled`` (lockstep: waiting longer than step_timeout), ``node.step`` (the k being
 waited for), ``node.apex_count`` and ``node.apexes`` (list of (time, height)) are plain
 attributes. ``main()`` exits 0 when the run ends.
