@@ -132,7 +132,9 @@ class Recorder(Node):
         self.declare_parameter('stop_drain', 0.3, desc(
             'on SIGINT/SIGTERM, keep writing what already arrived for this long [s]',
             floats=(0.0, 10.0)))
-        self.declare_parameter('qos_depth', 1000, desc(
+        # ~1 s of headroom at 10k msgs/s: a Python subscriber stalls now and then (GC, chunk
+        # compression, other processes), and DDS keeps what arrives meanwhile in this history.
+        self.declare_parameter('qos_depth', 10000, desc(
             'subscription history depth: headroom for bursts', ints=(1, 1_000_000)))
 
     def _params(self) -> dict:
