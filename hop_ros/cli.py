@@ -80,8 +80,8 @@ def _cmd_analyze(args) -> int:
         for name in ('yfix', 'S', 'CEL', 'f', 'P'):
             v = d[name]
             print(f'  {name:<5} {v:.4f}' if v is not None else f'  {name:<5} -')
-        print(f'  fixed points: ' + ', '.join(
-            f'{p["y"]:.4f} m (S = {p["S"]:.3f})' for p in d['fixed_points']) or '  none')
+        points = ', '.join(f'{p["y"]:.4f} m (S = {p["S"]:.3f})' for p in d['fixed_points'])
+        print(f'  fixed points: {points or "none"}')
         conv = d['converges_from']
         print(f'  converges from every release height {conv["heights"][0]:.2f} ... '
               f'{conv["heights"][-1]:.2f} m: {"yes" if conv["all"] else "no"}')

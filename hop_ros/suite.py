@@ -715,49 +715,43 @@ def run_from_args(args: argparse.Namespace) -> int:
 def container_main(spec_path: str) -> int:
     """All four nodes in this process, on one executor (started by the runner, --composed)."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
 
     from hop_ros.nodes.activation_pattern import ActivationPatternNode
     from hop_ros.nodes.actuator import ActuatorNode
-    from hop_ros.nodes.analysis import AnalysisNode, spin_until_shutdown
+    from hop_ros.nodes.analysis import AnalysisNode
+    from hop_ros.nodes.common import _one_line, make_executor, spin_until_stopped, user_errors
     from hop_ros.nodes.simulator import SimulatorNode
-
-    from rclpy.signals import SignalHandlerOptions
 
     spec = json.loads(Path(spec_path).read_text(encoding='utf-8'))
     classes = {'analysis': AnalysisNode, 'actuator': ActuatorNode,
                'activation_pattern': ActivationPatternNode, 'simulator': SimulatorNode}
-    # Signals only set a flag that spin_until_shutdown looks at (see there for why).
+    # Signals only complete the future spin_until_stopped spins on (see there for why).
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     status = 0
     try:
-        if spec.get('executor') == 'single':
-            executor = SingleThreadedExecutor()
-        else:
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
+        executor = make_executor('single' if spec.get('executor') == 'single' else 'events')
         for name in START_ORDER:
             overrides = [Parameter(k, value=v) for k, v in spec['params'][name].items()]
             node = classes[name](parameter_overrides=overrides)
             nodes.append(node)
             executor.add_node(node)
-        spin_until_shutdown(executor)
+        spin_until_stopped(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as exc:  # noqa: BLE001 - a bad parameter etc.: one line, status 2
-        from rclpy.exceptions import ParameterException
-        if not isinstance(exc, (ParameterException, ValueError)):
-            raise
-        print(f'composed: {exc}', file=sys.stderr)
+    except user_errors() as exc:
+        print(f'composed: {_one_line(exc)}', file=sys.stderr)
         status = 2
     finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         # Reverse start order: the simulator stops stepping first, analysis closes its bag last.
         for node in reversed(nodes):
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
     return status
 
 

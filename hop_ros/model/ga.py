@@ -16,7 +16,6 @@ the pattern the paper shows in its Figure 3.
 
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import dataclass, field
 

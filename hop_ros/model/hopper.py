@@ -308,7 +308,7 @@ def reference_cycle(fl: str, fv: str, genes, y0: float, params=None, *, grid_ste
     fl_code, fv_code = model_codes(fl, fv)
     p = params.as_array()
     genes = np.ascontiguousarray(np.asarray(genes, dtype=np.float64))
-    L0, m, g = params.L0, params.m, params.g
+    L0, g = params.L0, params.g
     if not (y0 >= L0):
         return BAD_INPUT, math.nan, math.nan
     t_td = math.sqrt(2.0 * (y0 - L0) / g)
@@ -323,7 +323,7 @@ def reference_cycle(fl: str, fv: str, genes, y0: float, params=None, *, grid_ste
 
     # Integrate between activation grid points so no step straddles a kink of A(t) (or, plain,
     # in one call and let the error control cope).
-    t, state = t_td, np.array([L0, -g * t_td])
+    state = np.array([L0, -g * t_td])
     edges = [t_td]
     if split_at_grid:
         edges += [i * grid_step for i in range(int(t_td / grid_step) + 1, len(genes))]

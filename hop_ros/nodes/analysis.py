@@ -19,20 +19,15 @@ wall time, so a replayed bag gives the same pairs and the same estimate.
 from __future__ import annotations
 
 import math
-import signal
 import sys
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterException)
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -46,7 +41,6 @@ RETURN_MAP_TOPIC = 'analysis/return_map'
 APEX_TYPE = 'std_msgs/msg/Float64'
 EVENT_TYPE = 'sensor_msgs/msg/JointState'
 COMPRESSIONS = ('none', 'zstd', 'lz4')
-EXECUTORS = ('events', 'single')
 # Field order of analysis/return_map (documented so subscribers need not guess).
 RETURN_MAP_FIELDS = ('n', 'S', 'yfix', 'S_stderr', 'r2', 'spread')
 
@@ -252,84 +246,11 @@ def default_qos_dict(**kwargs) -> dict:
     return qos(**kwargs)
 
 
-def spin_until_shutdown(executor, context=None, period: float = 0.25) -> int | None:
-    """Spin until SIGINT/SIGTERM (or the context is shut down); returns the signal number.
-
-    rclpy's own signal handling must be off (``rclpy.init(signal_handler_options=
-    SignalHandlerOptions.NO)``). Why: the EventsExecutor's spin() (rclpy 9.1, Kilted) neither
-    runs timers nor notices a shut-down context, and an interrupt raised inside one of its
-    callbacks surfaces as a RuntimeError. So the handlers here only set a flag, and the executor
-    spins in bounded slices that return to Python to look at it.
-    """
-    from rclpy.task import Future
-
-    caught: list[int] = []
-    stop = Future()
-
-    def on_signal(signum, _frame):
-        caught.append(signum)
-        # A busy EventsExecutor does not return at its timeout; it does return once the
-        # future it spins for is complete.
-        if not stop.done():
-            stop.set_result(signum)
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        while not caught and rclpy.ok(context=context):
-            executor.spin_until_future_complete(stop, timeout_sec=period)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return caught[0] if caught else None
-
-
 def main(args=None) -> int:
-    # Ctrl-C/SIGTERM end spin_until_shutdown (our handlers, see there); the finally block then
-    # closes the bag.
-    from rclpy.utilities import remove_ros_args
+    from hop_ros.nodes.common import run_node
 
-    argv = list(sys.argv if args is None else args)
-    rest = remove_ros_args(argv)[1:]
-    # One option besides the ROS arguments, as every hop_ros node: --executor events|single.
-    kind = 'events'
-    if rest[:1] == ['--executor'] and len(rest) == 2 and rest[1] in EXECUTORS:
-        kind = rest[1]
-    elif rest:
-        print(f'{NODE_NAME}: arguments {" ".join(rest)!r}: expected only --executor '
-              f'{"|".join(EXECUTORS)} before --ros-args', file=sys.stderr)
-        return 2
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    status = 0
-    try:
-        node = AnalysisNode()
-        if kind == 'events':
-            # The EventsExecutor, as the other nodes' main() use: it drains DDS fastest here.
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
-        else:
-            from rclpy.executors import SingleThreadedExecutor
-            executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        spin_until_shutdown(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (InvalidParameterValueException, InvalidParameterTypeException,
-            ParameterException) as exc:
-        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
-        status = 2
-    except Exception as exc:  # noqa: BLE001 - user errors (e.g. a bag that exists) in one line
-        from hop_ros.bag.errors import BagError
-        if not isinstance(exc, BagError):
-            raise
-        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
-        status = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return status
+    # Ctrl-C/SIGTERM end the spin; destroy_node() then closes the bag.
+    return run_node(AnalysisNode, args, name=NODE_NAME)
 
 
 if __name__ == '__main__':

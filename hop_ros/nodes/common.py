@@ -6,7 +6,7 @@ Parameter style (as in ros2/demos): every parameter is declared with a Parameter
 has a description and, for numbers, a FloatingPointRange/IntegerRange, so out-of-range values are
 refused by rclpy itself (at startup and at runtime); string choices are checked by the nodes and
 listed in ``additional_constraints``. A user error at startup is raised as :class:`StartupError`,
-which :func:`run_node` turns into one log line and a non-zero exit status.
+which :func:`run_node` turns into one log line and exit status 2.
 """
 
 from __future__ import annotations
@@ -144,60 +144,107 @@ def make_executor(kind: str, context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
-             name: str = 'node') -> int:
-    """Init rclpy with ``args`` (sys.argv by default), build the node, spin, return the status.
+def spin_until_stopped(executor, done=None, context=None) -> int | None:
+    """Spin until ``done`` completes, SIGINT/SIGTERM arrives, or the context shuts down.
 
-    Besides the ROS arguments one option is understood: ``--executor events|single`` (default
-    events). A node with a ``done`` future (the simulator) ends the spin when it completes.
-    Status: 0 after Ctrl-C or a finished run, 1 for a user error at startup (one log line).
+    Returns the signal number, or None. rclpy's own signal handling must be off
+    (``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``): the EventsExecutor of these
+    wheels neither runs callbacks from spin(), spin_once() or an unbounded
+    spin_until_future_complete(), nor notices a shut-down context, and an interrupt raised inside
+    one of its callbacks surfaces as a RuntimeError (measured here). So the handlers only complete
+    the future being spun on, which returns a busy executor, and spinning goes in bounded slices.
     """
     import rclpy
-    from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
     from rclpy.task import Future
+
+    stop = Future()
+    caught: list[int] = []
+
+    def on_signal(signum, _frame):
+        caught.append(signum)
+        if not stop.done():
+            stop.set_result(signum)
+
+    if done is not None:
+        done.add_done_callback(lambda _f: stop.done() or stop.set_result(None))
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while not stop.done() and rclpy.ok(context=context):
+            executor.spin_until_future_complete(stop, timeout_sec=SPIN_SLICE)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return caught[0] if caught else None
+
+
+def executor_option(rest: Sequence[str]) -> tuple[dict, str]:
+    """The only option our nodes take besides the ROS arguments: ``--executor events|single``."""
+    if not rest:
+        return {}, 'events'
+    if len(rest) == 2 and rest[0] == '--executor' and rest[1] in EXECUTORS:
+        return {}, rest[1]
+    raise StartupError(f'arguments {" ".join(rest)!r}: expected only --executor '
+                       f'{"|".join(EXECUTORS)} before --ros-args')
+
+
+def user_errors() -> tuple[type[BaseException], ...]:
+    """Exceptions that are a user's mistake (a value, a file): one log line, exit status 2."""
+    from rclpy.exceptions import ParameterException
+
+    from hop_ros.bag.errors import BagError
+    from hop_ros.model.errors import ModelInputError
+    return (StartupError, ModelInputError, ParameterException, BagError)
+
+
+def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
+             name: str = 'node', options: Callable[[Sequence[str]], tuple[dict, str]]
+             = executor_option) -> int:
+    """Init rclpy with ``args`` (sys.argv by default), build the node, spin, return the status.
+
+    ``options`` turns the non-ROS arguments into keyword arguments for ``factory`` and the
+    executor kind (default: only ``--executor events|single``). A node with a ``done`` future
+    (the simulator) ends the spin when it completes; a node with ``finish_run(executor)`` gets
+    that call after the spin (the recorder drains what DDS already delivered).
+    Status: 0 after Ctrl-C/SIGTERM or a finished run, 2 for a user error (one log line naming
+    the value), as every hop_ros command.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
-    from hop_ros.model.errors import ModelInputError
-
     argv = list(sys.argv if args is None else args)
-    executor_kind = 'events'
     try:
-        rclpy.init(args=argv)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - a malformed --ros-args line is a user error
-        print(f'[{name}] cannot start: {exc}', file=sys.stderr)
-        return 1
+        print(f'[{name}] cannot start: {_one_line(exc)}', file=sys.stderr)
+        return 2
     node = None
     status = 0
     try:
-        rest = remove_ros_args(argv)[1:]
-        if '--executor' in rest:
-            i = rest.index('--executor')
-            executor_kind = rest[i + 1] if i + 1 < len(rest) else ''
-            if executor_kind not in EXECUTORS:
-                raise StartupError(f'--executor {executor_kind!r}: expected one of '
-                                   f'{", ".join(EXECUTORS)}')
-        node = factory()
+        kwargs, executor_kind = options(remove_ros_args(argv)[1:])
+        node = factory(**kwargs)
         executor = make_executor(executor_kind)
         executor.add_node(node)
-        done = getattr(node, 'done', None) or Future()
-        # A finite timeout in a loop: the EventsExecutor of these wheels delivers nothing from
-        # spin(), spin_once() or an unbounded spin_until_future_complete() (measured here).
-        while not done.done() and rclpy.ok():
-            executor.spin_until_future_complete(done, timeout_sec=SPIN_SLICE)
-        if done.done():
+        done = getattr(node, 'done', None)
+        spin_until_stopped(executor, done)
+        if done is not None and done.done():
             # The run ended by itself: let the last events reach every reader before the
             # process (and with it the reliable writers' resend buffers) goes away.
             flush(node)
-    except (StartupError, ModelInputError, ParameterException) as exc:
+        finish = getattr(node, 'finish_run', None)
+        if finish is not None:
+            finish(executor)
+    except user_errors() as exc:
         _log_error(node, name, _one_line(exc))
-        status = 1
+        status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         # A second Ctrl-C (or a wrapper forwarding the signal again) must not interrupt the
         # teardown half-way: that aborts inside the middleware instead of exiting.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

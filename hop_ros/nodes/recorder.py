@@ -18,18 +18,14 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-import signal
 import sys
 import time
 from collections.abc import Sequence
 
-import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from hop_ros.bag import metadata as md
@@ -90,8 +86,6 @@ class Recorder(Node):
             max_chunk_interval=p['max_chunk_interval'],
             split_size=p['split_size'] or None, split_duration=p['split_duration'] or None)
         self._subscriptions_by_topic: dict[str, object] = {}
-        self.stop_requested = Future()
-        self._stop_signal: int | None = None
         self.get_logger().info(f'recording into {self.writer.path} '
                                f'(topics: {", ".join(self._patterns)})')
         self._discover()
@@ -198,14 +192,17 @@ class Recorder(Node):
 
     # -- lifecycle -----------------------------------------------------------------------------
 
-    def request_stop(self, signum: int) -> None:
-        """Called from a signal handler: only records the wish; the next tick acts on it."""
-        self._stop_signal = signum
-
     def _tick(self) -> None:
         self.writer.poll()
-        if self._stop_signal is not None and not self.stop_requested.done():
-            self.stop_requested.set_result(self._stop_signal)
+
+    def finish_run(self, executor) -> None:
+        """After the stop signal: messages DDS already delivered are still written."""
+        executor.spin_until_future_complete(Future(), timeout_sec=self.drain_time)
+
+    def destroy_node(self) -> None:
+        # A bag is only complete (summary, metadata.yaml) once closed.
+        self.close_bag()
+        super().destroy_node()
 
     def close_bag(self) -> None:
         if not self.writer.closed:
@@ -236,39 +233,12 @@ def _parse_cli(argv: Sequence[str]) -> list:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv if argv is None else argv)
-    from rclpy.experimental import EventsExecutor
-    from rclpy.utilities import remove_ros_args
-    overrides = _parse_cli(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    try:
-        node = Recorder(parameter_overrides=overrides)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda signum, _frame: node.request_stop(signum))
-        executor = EventsExecutor()
-        executor.add_node(node)
-        # Without a timeout, EventsExecutor.spin_until_future_complete runs no callbacks at all
-        # (measured here): spin in bounded slices instead.
-        while not node.stop_requested.done():
-            executor.spin_until_future_complete(node.stop_requested, timeout_sec=1.0)
-        # Messages DDS already delivered are still written: drain briefly before closing.
-        executor.spin_until_future_complete(Future(), timeout_sec=node.drain_time)
-        return 0
-    except BagError as exc:
-        print(f'recorder: error: {exc}', file=sys.stderr)
-        return 2
-    except (rclpy.exceptions.InvalidParameterValueException,
-            rclpy.exceptions.InvalidParameterTypeException) as exc:
-        print(f'recorder: error: {str(exc).splitlines()[0]}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if node is not None:
-            node.close_bag()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    from hop_ros.nodes.common import run_node
+
+    def options(rest):
+        return {'parameter_overrides': _parse_cli(rest)}, 'events'
+
+    return run_node(Recorder, argv, name='recorder', options=options)
 
 
 if __name__ == '__main__':
