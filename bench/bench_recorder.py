@@ -4,7 +4,8 @@
                                    [--memory-seconds 60] [--memory-rate 5000]
 
 For each rate (messages/s; 0 = as fast as one Python publisher can), a fresh recorder process
-records ``/bench/state`` from a publisher process (reliable, depth 1000) for ``--seconds``; the
+records ``/bench/state`` from a publisher process (reliable; KEEP_LAST 1000, then KEEP_ALL,
+see ``--depths``) for ``--seconds``; the
 publisher waits for its messages to be acknowledged, the recorder is stopped with SIGINT, and
 the bag's count is compared with what was published (loss). Throughput is recorded messages
 over the span of their receive times. Then one long recording at ``--memory-rate`` samples the
@@ -30,15 +31,22 @@ from hop_ros import rosenv  # noqa: E402
 TOPIC = '/bench/state'
 
 
-def publisher(rate: float, seconds: float) -> None:
-    """Child process: publish JointState at ``rate`` (0 = flat out), print the count as JSON."""
+def publisher(rate: float, seconds: float, depth: int) -> None:
+    """Child process: publish JointState at ``rate`` (0 = flat out), print the count as JSON.
+
+    depth: the reliable writer's KEEP_LAST history (0 = KEEP_ALL). With KEEP_LAST a subscriber
+    that falls further behind than ``depth`` messages loses the oldest ones at the writer, which
+    no subscriber can prevent; with KEEP_ALL the writer waits for it instead (backpressure).
+    """
     import rclpy
     from rclpy.duration import Duration
-    from rclpy.qos import QoSProfile
+    from rclpy.qos import HistoryPolicy, QoSProfile
     from sensor_msgs.msg import JointState
     rclpy.init()
     node = rclpy.create_node('bench_pub')
-    pub = node.create_publisher(JointState, TOPIC, QoSProfile(depth=1000))
+    qos = (QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1) if depth == 0
+           else QoSProfile(depth=depth))
+    pub = node.create_publisher(JointState, TOPIC, qos)
     deadline = time.monotonic() + 20
     while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -83,7 +91,7 @@ def _rss_kib(pid: int) -> int:
 
 
 def run(rate: float, seconds: float, workdir: Path, sample_memory: bool = False,
-        recorder_args: list[str] = ()) -> dict:
+        recorder_args: list[str] = (), depth: int = 1000) -> dict:
     from hop_ros.bag.reader import read_bag
     env = rosenv.ros_env(rosenv.pick_domain_id(), override=True)
     env['PYTHONPATH'] = str(ROOT)
@@ -93,7 +101,8 @@ def run(rate: float, seconds: float, workdir: Path, sample_memory: bool = False,
                        stderr=subprocess.DEVNULL)
     pub = None
     try:
-        pub = rosenv.start([sys.executable, __file__, '--publisher', str(rate), str(seconds)],
+        pub = rosenv.start([sys.executable, __file__, '--publisher', str(rate), str(seconds),
+                            str(depth)],
                            env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         rss = []
         while pub.poll() is None:
@@ -109,7 +118,9 @@ def run(rate: float, seconds: float, workdir: Path, sample_memory: bool = False,
             seen.add(m.publish_time_ns)  # the header stamp = the message's index
         missing = sorted(set(range(result['sent'])) - seen)
         span = (times[-1] - times[0]) / 1e9 if len(times) > 1 else float('nan')
-        out = {'target_rate': rate or 'max', 'sent': result['sent'],
+        out = {'target_rate': rate or 'max',
+               'publisher_history': f'keep_last {depth}' if depth else 'keep_all',
+               'sent': result['sent'],
                'publish_rate': round(result['sent'] / result['elapsed']),
                'publish_refusals': result['publish_refusals'],
                'recorded': len(times), 'lost': result['sent'] - len(times),
@@ -127,26 +138,29 @@ def run(rate: float, seconds: float, workdir: Path, sample_memory: bool = False,
 
 
 def main() -> int:
-    if len(sys.argv) == 4 and sys.argv[1] == '--publisher':
-        publisher(float(sys.argv[2]), float(sys.argv[3]))
+    if len(sys.argv) == 5 and sys.argv[1] == '--publisher':
+        publisher(float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]))
         return 0
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--rates', type=float, nargs='+', default=[5000, 10000, 15000, 20000, 0])
     parser.add_argument('--seconds', type=float, default=5.0)
     parser.add_argument('--memory-seconds', type=float, default=60.0)
     parser.add_argument('--memory-rate', type=float, default=5000.0)
+    parser.add_argument('--depths', type=int, nargs='+', default=[1000, 0],
+                        help="publisher histories to run every rate with (0 = KEEP_ALL)")
     parser.add_argument('--recorder-args', nargs='*', default=[],
                         help='extra recorder flags, e.g. --qos-depth 100000')
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        for rate in args.rates:
-            print(json.dumps(run(rate, args.seconds, Path(tmp),
-                                       recorder_args=args.recorder_args)), flush=True)
+        for depth in args.depths:
+            for rate in args.rates:
+                print(json.dumps(run(rate, args.seconds, Path(tmp), depth=depth,
+                                     recorder_args=args.recorder_args)), flush=True)
             for bag in Path(tmp).iterdir():  # keep the disk use of a long bench small
                 subprocess.run(['rm', '-rf', str(bag)], check=False)
         if args.memory_seconds > 0:
             res = run(args.memory_rate, args.memory_seconds, Path(tmp), sample_memory=True,
-                      recorder_args=args.recorder_args)
+                      recorder_args=args.recorder_args, depth=args.depths[0])
             samples = res.pop('rss_kib_samples')
             res['rss_kib_every_10s'] = samples[::10]
             print(json.dumps(res), flush=True)

@@ -665,6 +665,23 @@ def _fill_results(summary: dict[str, Any], obs: RunObserver) -> None:
     summary.update(obs.timing())
 
 
+def offline_reference(cfg: SuiteConfig) -> dict[str, Any]:
+    """What the core computes offline for this run: the fixed point nearest the release height
+    and S, for the sampled-control model (the live loop's physics) and the continuous one."""
+    from hop_ros.model.activation import load_pattern
+    from hop_ros.model.analysis import nearest_fixed_point
+
+    pattern = load_pattern(cfg.pattern_file)
+    period = float(cfg.node_params['simulator']['control_period'])
+    out: dict[str, Any] = {}
+    for name, ts in (('sampled', period), ('continuous', None)):
+        fp = nearest_fixed_point(cfg.fl, cfg.fv, pattern.genes, cfg.release_height,
+                                 grid_step=pattern.grid_step, control_period=ts)
+        out[name] = {'fixed_point': fp.y if fp else None, 'S': fp.S if fp else None}
+    out['sampled']['control_period'] = period
+    return out
+
+
 def _json_safe(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -692,6 +709,9 @@ def _print_summary(summary: dict[str, Any]) -> None:
           f'S {f(summary.get("S"), "%.4f")} ± {f(summary.get("S_stderr"), "%.4f")}; '
           f'real-time factor {f(summary.get("real_time_factor"), "%.2f")}; '
           f'wall {f(summary.get("wall_time"), "%.1f")} s')
+    for name, ref in (summary.get('offline') or {}).items():
+        print(f'  offline {name:<10} model: yfix {f(ref.get("fixed_point"), "%.5f")} m, '
+              f'S {f(ref.get("S"), "%.4f")}')
 
 
 def run_from_args(args: argparse.Namespace) -> int:
@@ -701,6 +721,8 @@ def run_from_args(args: argparse.Namespace) -> int:
         print(f'hop-ros suite: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
     status, summary = run(cfg)
+    if summary.get('S') is not None:
+        summary['offline'] = offline_reference(cfg)
     if cfg.summary_json is not None:
         write_summary(cfg.summary_json, summary)
     if not cfg.quiet:

@@ -152,6 +152,15 @@ def fixed_points(fl: str, fv: str, genes, params: Params | None = None, *,
     return points, False
 
 
+def nearest_fixed_point(fl: str, fv: str, genes, release_height: float,
+                        params: Params | None = None, *, grid_step: float = GRID_STEP,
+                        control_period: float | None = None) -> FixedPoint | None:
+    """The fixed point nearest ``release_height`` (what a run from there hops around), or None."""
+    points, _ = fixed_points(fl, fv, genes, params, grid_step=grid_step,
+                             control_period=control_period, release_height=release_height)
+    return min(points, key=lambda p: abs(p.y - release_height)) if points else None
+
+
 def iterate_map(fl: str, fv: str, genes, y0s, params: Params | None = None, *,
                 grid_step: float = GRID_STEP, control_period: float | None = None,
                 iterations: int = 400, tol: float = 1e-9):

@@ -32,6 +32,7 @@ from hop_ros.bag import metadata as md
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
 
+QOS_HISTORIES = ('keep_all', 'keep_last')
 # The suite's topics (empty `topics` parameter = these); 'analysis/*' is a glob.
 SUITE_TOPICS = ('/clock', 'hopper/state', 'hopper/apex', 'hopper/apex_event',
                 'muscle/activation', 'muscle/force', 'analysis/*')
@@ -79,6 +80,7 @@ class Recorder(Node):
                           else ('/' + t if not t.startswith('/') else t)
                           for t in (p['topics'] or SUITE_TOPICS)]
         self._depth = p['qos_depth']
+        self._keep_all = p['qos_history'] == 'keep_all'
         self.drain_time = p['stop_drain']
         output = p['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.writer = BagWriter(
@@ -129,13 +131,22 @@ class Recorder(Node):
         # ~1 s of headroom at 10k msgs/s: a Python subscriber stalls now and then (GC, chunk
         # compression, other processes), and DDS keeps what arrives meanwhile in this history.
         self.declare_parameter('qos_depth', 10000, desc(
-            'subscription history depth: headroom for bursts', ints=(1, 1_000_000)))
+            'subscription history depth: headroom for bursts (keep_last)', ints=(1, 1_000_000)))
+        # keep_all on a reliable topic: when the recorder falls behind, DDS holds the publisher
+        # back instead of overwriting what was not yet written (zero loss, at the price of
+        # slowing a publisher that outruns the recorder). keep_last: rosbag2's behaviour.
+        self.declare_parameter('qos_history', 'keep_all', desc(
+            'keep_all (reliable topics never lose a message) | keep_last (qos_depth)'))
 
     def _params(self) -> dict:
         names = ('topics', 'output', 'compression', 'chunk_size', 'max_chunk_interval',
-                 'split_size', 'split_duration', 'discovery_period', 'qos_depth', 'stop_drain')
+                 'split_size', 'split_duration', 'discovery_period', 'qos_depth', 'stop_drain',
+                 'qos_history')
         p = {n: self.get_parameter(n).value for n in names}
         p['topics'] = [t for t in (p['topics'] or []) if t]
+        if p['qos_history'] not in QOS_HISTORIES:
+            raise BagError(f'parameter qos_history={p["qos_history"]!r}: expected one of '
+                           f'{", ".join(QOS_HISTORIES)}')
         if p['compression'] not in COMPRESSIONS:
             raise BagError(f'parameter compression={p["compression"]!r}: expected one of '
                            f'{", ".join(COMPRESSIONS)}')
@@ -174,7 +185,8 @@ class Recorder(Node):
         reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offers)
         latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
         qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+            history=HistoryPolicy.KEEP_ALL if self._keep_all and reliable
+            else HistoryPolicy.KEEP_LAST, depth=self._depth,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         write = self.writer.write
@@ -224,6 +236,7 @@ def _parse_cli(argv: Sequence[str]) -> list:
     parser.add_argument('--split-size', type=int)
     parser.add_argument('--split-duration', type=float)
     parser.add_argument('--qos-depth', type=int)
+    parser.add_argument('--qos-history', choices=QOS_HISTORIES)
     args = parser.parse_args(argv)
     overrides = []
     for name, value in vars(args).items():

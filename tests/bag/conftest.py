@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -19,16 +18,3 @@ def child_env(spawn):
     env = dict(spawn.env)
     env['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
     return env
-
-
-def wait_for(predicate, timeout: float, step: float = 0.02, spin=None) -> bool:
-    """Poll (spinning ``spin`` if given) until ``predicate()``; bounded by ``timeout``."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        if spin is not None:
-            spin.spin_once(timeout_sec=step)
-        else:
-            time.sleep(step)
-    return True

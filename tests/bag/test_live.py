@@ -16,7 +16,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 
 from _msgs import TOPICS, write_test_bag  # noqa: E402
-from conftest import wait_for  # noqa: E402
+from _waiting import wait_for  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
 from hop_ros.bag.reader import read_bag  # noqa: E402
 from hop_ros.bag.recover import recover_bag  # noqa: E402

@@ -16,7 +16,7 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-from conftest import wait_for  # noqa: E402
+from _waiting import wait_for  # noqa: E402
 from hop_ros.bag.reader import read_bag  # noqa: E402
 
 MISSING = [m for m in ('hop_ros.suite', 'hop_ros.nodes.analysis')
@@ -66,14 +66,20 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
     events = [m.decode() for m in read_bag(bag, topics=['/hopper/apex_event'])]
     recorded = [(e.name[0], e.position[0]) for e in events]
     observed = [(e['kind'], e['height']) for e in summary['events']]
-    if recorded == observed[:-1]:
+    # The recorder listens from before the suite starts, so it holds every event the runner saw
+    # as one unbroken run, and possibly more: the simulator's start gate counts subscribers of
+    # hopper/state, which the recorder is too, so the first events can pass before the runner's
+    # own subscriptions match (the runner then re-drops, see summary['initial_redrop']).
+    n = len(observed)
+    starts = [i for i in range(len(recorded) - n + 1) if recorded[i:i + n] == observed]
+    if not starts and recorded[len(recorded) - n + 1:] == observed[:-1]:
         # The simulator is stopped right after the last apex; a node that exits without
         # waiting for acknowledgements can deliver its last message to one reader only.
         warnings.warn('the recorder missed the final apex event (simulator shutdown race)')
-        observed = observed[:-1]
-    assert recorded == observed, (len(recorded), len(observed),
-                                  next((i for i, (a, b) in enumerate(zip(recorded, observed))
-                                        if a != b), None))
+        starts = [len(recorded) - n + 1]
+    assert starts, (len(recorded), n, recorded[:3], observed[:3])
+    if starts[0] > 0:
+        assert summary['initial_redrop'], 'runner missed the first events but did not re-drop'
     live = [list(m.decode().data) for m in read_bag(bag, topics=['/analysis/return_map'])]
     assert live and live[-1][1] == summary['S']
 

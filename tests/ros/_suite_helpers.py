@@ -48,30 +48,3 @@ def pattern_for(fl: str, fv: str, tmp_path: Path) -> Path:
     pattern = Pattern(fl=fl, fv=fv, activation=tuple(float(g) for g in ramp_genes()),
                       release_height=1.1, provenance={'kind': 'test ramp'})
     return save_pattern(pattern, tmp_path / f'{fl}_{fv}.yaml')
-
-
-def offline_sampled_slope(fl: str, fv: str, genes, control_period: float = 1e-3,
-                          bracket=(1.0, 1.3), h: float = 1e-3) -> list[tuple[float, float]]:
-    """Fixed points (yfix, S) of the sampled single-cycle map in ``bracket``.
-
-    S is the central difference dy1/dy0 at the fixed point with half-width h (the sampled map
-    is only piecewise smooth, so a tiny h would measure a sampling step, not the slope).
-    """
-    from scipy.optimize import brentq
-
-    from hop_ros.model.batch import simulate_cycles
-
-    genes = np.asarray(genes, dtype=float)
-
-    def y1(y0):
-        return float(simulate_cycles(fl, fv, genes, np.array([y0]),
-                                     control_period=control_period).y1[0])
-
-    ys = np.linspace(bracket[0] + 0.005, bracket[1], 60)
-    g = [y1(y) - y for y in ys]
-    out = []
-    for a, b, ga, gb in zip(ys[:-1], ys[1:], g[:-1], g[1:]):
-        if np.isfinite(ga) and np.isfinite(gb) and ga * gb < 0:
-            r = brentq(lambda y: y1(y) - y, a, b, xtol=1e-9)
-            out.append((r, (y1(r + h) - y1(r - h)) / (2 * h)))
-    return out

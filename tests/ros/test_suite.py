@@ -32,13 +32,12 @@ def suite_cmd(*args: str) -> list[str]:
 def offline(fl: str, fv: str, pattern_file) -> tuple[float, float]:
     """(yfix, S) of the sampled single-cycle map nearest the pattern's release height."""
     from hop_ros.model.activation import load_pattern
-    from hop_ros.model.analysis import fixed_points
+    from hop_ros.model.analysis import nearest_fixed_point
 
     pattern = load_pattern(pattern_file)
-    points, identity = fixed_points(fl, fv, pattern.genes, control_period=CONTROL_PERIOD,
-                                    release_height=pattern.release_height)
-    assert points and not identity, f'M[{fl},{fv}] has no isolated fixed point'
-    best = min(points, key=lambda p: abs(p.y - pattern.release_height))
+    best = nearest_fixed_point(fl, fv, pattern.genes, pattern.release_height,
+                               control_period=CONTROL_PERIOD)
+    assert best is not None and best.S != 1.0, f'M[{fl},{fv}] has no isolated fixed point'
     return best.y, best.S
 
 
