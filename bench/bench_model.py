@@ -6,6 +6,8 @@ Run: .venv/bin/python bench/bench_model.py [--quick]
    scipy.integrate.solve_ivp baseline (one call per stance, RK45 -- the paper's ODE45 --, rtol
    1e-10, atol 1e-12, take-off as a terminal event), on the same (pattern, release height) pairs,
    run side by side in this process; the baseline's y1 must agree to 1e-7 m.
+   With NUMBA_DISABLE_JIT=1 (and --quick --pairs 50) the same kernel runs interpreted: what
+   numba buys.
 2. Wall time of the full paper protocol: 9 models x 3 GA repetitions (200 x 100), return maps,
    fixed points, convergence, and Table 3 with the mean pattern.
 """
@@ -43,7 +45,7 @@ def workload(fl: str, fv: str, n: int, seed: int = 0):
 
 
 def bench_cycles(n_fast: int, n_base: int) -> None:
-    print(f'cycles: compiled batch ({n_fast} pairs per model) vs solve_ivp '
+    print(f'cycles: batch kernel ({n_fast} pairs per model) vs solve_ivp '
           f'({n_base} pairs per model), threads = {os.cpu_count()}')
     total_fast = total_base = 0.0
     count_fast = count_base = 0
@@ -66,7 +68,8 @@ def bench_cycles(n_fast: int, n_base: int) -> None:
                 worst = max(worst, abs(y1 - res.y1[i]))
     fast = count_fast / total_fast
     slow = count_base / total_base
-    print(f'  compiled: {fast:12.0f} cycles/s')
+    kind = 'interpreted' if os.environ.get('NUMBA_DISABLE_JIT', '0') != '0' else 'compiled'
+    print(f'  {kind}: {fast:12.0f} cycles/s')
     print(f'  solve_ivp: {slow:11.1f} cycles/s')
     print(f'  ratio:     {fast / slow:11.0f} x   (goal >= 1000 x)')
     print(f'  largest |y1 difference|: {worst:.2e} m (must be < 1e-7)')
@@ -85,8 +88,10 @@ def bench_protocol() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='fewer baseline cycles, no protocol')
+    ap.add_argument('--pairs', type=int, default=4000,
+                    help='compiled-path pairs per model (fewer for NUMBA_DISABLE_JIT=1 runs)')
     args = ap.parse_args()
-    bench_cycles(n_fast=4000, n_base=3 if args.quick else 10)
+    bench_cycles(n_fast=args.pairs, n_base=3 if args.quick else 10)
     if not args.quick:
         bench_protocol()
 

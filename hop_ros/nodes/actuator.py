@@ -22,7 +22,7 @@ Activation ``a``:
 
 Parameters: ``fl_model``/``fv_model`` (constant|linear|hill), ``fl_hill_width`` (the MODEL.md
 readings), the Table 1 values the force uses (defaults from config/params.yaml), all validated
-together at startup (exit status 1 with one line) and on every runtime change (refused with the
+together at startup (exit status 2 with one line) and on every runtime change (refused with the
 reason, or applied from the next state on).
 """
 
