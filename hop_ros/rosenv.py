@@ -96,12 +96,14 @@ def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: f
     return proc.poll()
 
 
-def clean_shm(pid: int) -> int:
-    """Remove the Fast DDS shared-memory files a killed process ``pid`` left behind.
+def clean_shm(pid: int | None = None, min_age: float = 2.0) -> int:
+    """Remove the Fast DDS shared-memory files killed processes (such as ``pid``) left behind.
 
     Fast DDS names its port lock files ``fastdds_<...>``; segments of a dead process are only
     reclaimed by ``fastdds shm clean`` (which needs psutil). Only files that no running process
-    maps or holds open are removed, so live participants (ours or anybody's) are never touched.
+    maps or holds open are removed, so live participants (ours or anybody's) are never touched;
+    files younger than ``min_age`` seconds are left too, since a participant that is just
+    starting has created its files but may not have mapped them yet. Returns how many went.
     """
     removed = 0
     mapped = _mapped_shm_files()
@@ -113,8 +115,7 @@ def clean_shm(pid: int) -> int:
             age = time.time() - os.stat(path).st_mtime
         except FileNotFoundError:
             continue
-        # Files of processes just starting are not yet mapped; leave anything very fresh alone.
-        if age < 2.0:
+        if age < min_age:
             continue
         try:
             os.unlink(path)

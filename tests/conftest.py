@@ -80,6 +80,10 @@ class Spawner:
     def stop_all(self) -> None:
         for proc, _ in reversed(self.procs):
             rosenv.stop(proc)
+        if any(proc.returncode == -9 for proc, _ in self.procs):
+            # A SIGKILLed participant leaves its Fast DDS segments; nothing of this test runs
+            # now, and files that a live process maps are never touched, so no age guard.
+            rosenv.clean_shm(min_age=0.0)
 
 
 @pytest.fixture

@@ -115,8 +115,7 @@ def test_sigkill_then_recover_loses_at_most_the_open_chunk(spawn, child_env, ros
         time.sleep(max(0.0, t0 + i / rate - time.monotonic()))
     pubs['/hopper/state'].wait_for_all_acked(rclpy.duration.Duration(seconds=5))
     proc.kill()                                          # SIGKILL: no chance to close
-    proc.wait(timeout=10)
-    rosenv.clean_shm(proc.pid)
+    proc.wait(timeout=10)                                # (its shm files: spawn's teardown)
     with pytest.raises(Exception, match='truncated'):
         list(read_bag(out))
     report = recover_bag(out)

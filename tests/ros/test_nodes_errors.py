@@ -15,7 +15,6 @@ from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from hop_ros import rosenv  # noqa: E402
 from hop_ros.model.muscle import MuscleLaw  # noqa: E402
 from hop_ros.nodes.actuator import ActuatorNode  # noqa: E402
 from hop_ros.nodes.common import (ACTIVATION_TOPIC, COMMAND_QOS, STATE_QOS,  # noqa: E402
@@ -170,7 +169,6 @@ def test_killed_actuator_stalls_then_resumes(tools, node_proc, spawn, observer):
     act.wait(10)
     assert tools.wait_output(spawn, sim, 'lockstep stalled', executor=executor)
     stalled_at = len(obs.apexes)
-    rosenv.clean_shm(act.pid)
 
     node_proc('actuator', *fixed, label='actuator2')
     assert tools.spin_until(executor, lambda: len(obs.apexes) >= stalled_at + 2)
