@@ -63,6 +63,21 @@ class StartupError(Exception):
 # ---------------------------------------------------------------------------------------------
 # Parameters
 
+def descriptor(text: str, *, floats: tuple[float, float] | None = None,
+               ints: tuple[int, int] | None = None, ptype: int | None = None
+               ) -> ParameterDescriptor:
+    """A ParameterDescriptor with a description and, for numbers, the allowed range."""
+    desc = ParameterDescriptor(description=text)
+    if floats:
+        desc.floating_point_range = [FloatingPointRange(from_value=floats[0],
+                                                        to_value=floats[1])]
+    if ints:
+        desc.integer_range = [IntegerRange(from_value=ints[0], to_value=ints[1])]
+    if ptype is not None:
+        desc.type = ptype
+    return desc
+
+
 def declare_float(node, name: str, default: float, lo: float, hi: float, description: str,
                   read_only: bool = False, step: float = 0.0):
     return node.declare_parameter(name, float(default), ParameterDescriptor(

@@ -18,7 +18,7 @@ import time
 from collections.abc import Sequence
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import ParameterType
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -26,6 +26,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.reader import TopicSpec, bag_topics, read_bag
+from hop_ros.nodes.common import descriptor
 from hop_ros.nodes.recorder import import_message_type
 
 CLOCK_TOPIC = '/clock'
@@ -90,16 +91,7 @@ class Player(Node):
             self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
 
     def _declare(self) -> None:
-        def d(text, floats=None, ints=None, ptype=None):
-            desc = ParameterDescriptor(description=text)
-            if floats:
-                desc.floating_point_range = [FloatingPointRange(from_value=floats[0],
-                                                                to_value=floats[1])]
-            if ints:
-                desc.integer_range = [IntegerRange(from_value=ints[0], to_value=ints[1])]
-            if ptype is not None:
-                desc.type = ptype
-            return desc
+        d = descriptor
         self.declare_parameter('bag', '', d('bag directory or .mcap file to replay'))
         self.declare_parameter('rate', 1.0, d('playback speed factor', floats=(0.001, 1000.0)))
         self.declare_parameter('loop', False, d('start over at the end'))

@@ -22,8 +22,7 @@ import sys
 import time
 from collections.abc import Sequence
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType)
+from rcl_interfaces.msg import ParameterType
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from rclpy.task import Future
@@ -31,6 +30,7 @@ from rclpy.task import Future
 from hop_ros.bag import metadata as md
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
+from hop_ros.nodes.common import descriptor
 
 QOS_HISTORIES = ('keep_all', 'keep_last')
 # The suite's topics (empty `topics` parameter = these); 'analysis/*' is a glob.
@@ -98,16 +98,7 @@ class Recorder(Node):
     # -- parameters ----------------------------------------------------------------------------
 
     def _declare(self) -> None:
-        def desc(text, *, floats=None, ints=None, ptype=None):
-            d = ParameterDescriptor(description=text)
-            if floats:
-                d.floating_point_range = [FloatingPointRange(from_value=floats[0],
-                                                             to_value=floats[1])]
-            if ints:
-                d.integer_range = [IntegerRange(from_value=ints[0], to_value=ints[1])]
-            if ptype is not None:
-                d.type = ptype
-            return d
+        desc = descriptor
 
         self.declare_parameter('topics', [''], desc(
             'topics to record (globs allowed); empty = all suite topics',

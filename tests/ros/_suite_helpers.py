@@ -11,7 +11,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def spin_until(executor, predicate, timeout: float, step: float = 0.05) -> bool:
+def spin_until(executor, predicate, timeout: float = 30.0, step: float = 0.02) -> bool:
     """Spin ``executor`` until ``predicate()`` is true or ``timeout`` s passed; returns it."""
     deadline = time.monotonic() + timeout
     while not predicate():

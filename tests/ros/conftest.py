@@ -22,6 +22,7 @@ from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
+from _suite_helpers import spin_until  # noqa: E402
 from hop_ros.model.activation import Pattern, save_pattern  # noqa: E402
 from hop_ros.nodes.common import (APEX_TOPIC, EVENT_QOS, EVENT_TOPIC, FORCE_TOPIC,  # noqa: E402
                                   COMMAND_QOS, STATE_QOS, STATE_TOPIC, stamp_ns)
@@ -94,17 +95,6 @@ class Observer(Node):
 
     def _on_force(self, msg):
         self.forces.append((stamp_ns(msg.header.stamp), msg.position[0], msg.effort[0]))
-
-
-def spin_until(executor, predicate, timeout: float = WAIT, step: float = 0.02,
-               procs=()) -> bool:
-    """Spin until ``predicate()`` (True) or timeout (False); stops early if a process died."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=step)
-    return True
 
 
 def wait_exit(proc, timeout: float = WAIT) -> int | None:
