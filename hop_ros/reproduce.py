@@ -92,7 +92,7 @@ def format_tables(rep: Reproduction) -> str:
     """Both tables as text, ours beside the paper's (ours / paper)."""
     paper = paper_tables()
     lines = []
-    cols = ('yfix', '.3f'), ('S', '.2f'), ('CEL', '.3f'), ('f', '.2f'), ('P', '.3f')
+    cols = ('yfix', '.4f'), ('S', '.2f'), ('CEL', '.3f'), ('f', '.2f'), ('P', '.4f')
     for name, ours, theirs, title in (
             ('table2', rep.table2, paper['table2'], 'Table 2: optimal activation'),
             ('table3', rep.table3, paper['table3'], 'Table 3: mean activation')):
@@ -104,7 +104,8 @@ def format_tables(rep: Reproduction) -> str:
             cells = []
             for c, spec in cols:
                 mine = getattr(a, c)
-                cells.append(f'{_fmt(mine, spec) + " / " + _fmt(p.get(c), spec):>17}')
+                # The paper's numbers as published (their own precision).
+                cells.append(f'{_fmt(mine, spec) + " / " + _fmt(p.get(c), "g"):>17}')
             pub_stable = p.get('stable', p.get('S') is not None and abs(p.get('S', 2)) < 1)
             stable = f'{"yes" if a.stable else "no"}/{"yes" if pub_stable else "no"}'
             conv = 'all' if a.converges_from['all'] else \
