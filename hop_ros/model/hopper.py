@@ -2,10 +2,10 @@
 
 Two integrators share the same muscle kernels:
 
-* :func:`cycle_kernel` -- the continuous model. Flight is closed-form; stance is integrated with
-  classical RK4 on steps aligned to the activation grid (so the kinks of the piecewise-linear A(t)
-  fall on step boundaries), and touch-down, the bottom of stance (v = 0, where the Hill
-  force-velocity law has a kink) and take-off are located exactly by Newton iteration on the step.
+* :func:`cycle_kernel` -- the continuous model. Flight, touch-down included, is closed-form;
+  stance is integrated with classical RK4 on steps aligned to the activation grid (so the kinks of
+  the piecewise-linear A(t) fall on step boundaries), and the bottom of stance (v = 0, where the
+  Hill force-velocity law has a kink) and take-off are located by Newton iteration on the step.
 * :func:`hold_step` -- one control period with the muscle force held constant, what a simulator fed
   by an actuator node does. With a held force the acceleration is piecewise constant, so each
   period is integrated in closed form, with touch-down, take-off and apex located exactly.
@@ -40,14 +40,15 @@ OUT_FIELDS = ('y1', 'T', 't_td', 't_to', 'v_td', 'v_to', 'F_peak', 'x_max')
 
 
 @njit(cache=True, nogil=True)
-def stance_accel(fl, fv, genes, grid, t, y, v, p):
-    a = activation_at(genes, grid, t)
+def _accel(fl, fv, a, y, v, p):
+    """Acceleration in stance at activation a."""
     return ground_force(muscle_force(fl, fv, a, y, v, p), p) / p[_M] - p[_G]
 
 
 @njit(cache=True, nogil=True)
-def _accel(fl, fv, a, y, v, p):
-    return ground_force(muscle_force(fl, fv, a, y, v, p), p) / p[_M] - p[_G]
+def stance_accel(fl, fv, genes, grid, t, y, v, p):
+    """Acceleration in stance at time t of the pattern."""
+    return _accel(fl, fv, activation_at(genes, grid, t), y, v, p)
 
 
 @njit(cache=True, nogil=True)
