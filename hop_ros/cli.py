@@ -180,6 +180,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ModelInputError, CliError) as exc:
         print(f'hop-ros: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
+    except OSError as exc:  # a file or directory the user named cannot be read or written
+        where = f'{exc.filename}: ' if exc.filename else ''
+        print(f'hop-ros: error: {where}{exc.strerror or exc}', file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print('hop-ros: interrupted', file=sys.stderr)
         return 130

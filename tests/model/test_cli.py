@@ -70,3 +70,11 @@ def test_bad_pattern_files(tmp_path, text, needles):
 
 def test_missing_pattern_file(tmp_path):
     assert_usage_error(run('analyze', str(tmp_path / 'nope.yaml')), 'nope.yaml', 'cannot read')
+
+
+def test_unwritable_output(tmp_path):
+    blocker = tmp_path / 'file'
+    blocker.write_text('x')
+    assert_usage_error(run('optimize', '--fl', 'hill', '--fv', 'hill', '--population', '8',
+                           '--generations', '1', '--out', str(blocker / 'p.yaml')),
+                       str(blocker))
