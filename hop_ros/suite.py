@@ -137,7 +137,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         '(events = rclpy.experimental.EventsExecutor, single = '
                         'SingleThreadedExecutor)')
     parser.add_argument('--domain-id', type=_ranged(int, 0, 232),
-                        help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random free id)')
+                        help='ROS_DOMAIN_ID of the run (default: $ROS_DOMAIN_ID, else a random '
+                        'id)')
     parser.add_argument('--timeout', type=_ranged(float, 0.0, None, lo_open=True, what='s'),
                         help='wall-time bound of the run [s] (default 60 + 2 s per hop)')
     parser.add_argument('--log-dir', type=Path,
@@ -180,6 +181,7 @@ class SuiteConfig:
     composed: bool
     executor: str
     timeout: float
+    domain_id: int | None
     record: Path | None
     summary_json: Path | None
     log_dir: Path | None
@@ -232,6 +234,7 @@ def make_config(args: argparse.Namespace) -> SuiteConfig:
                        pattern_file=Path(pattern_file).resolve(), release_height=float(release),
                        perturb_every=args.perturb_every, perturb_size=args.perturb_size,
                        composed=args.composed, executor=args.executor, timeout=timeout,
+                       domain_id=args.domain_id,
                        record=args.record.resolve() if args.record else None,
                        summary_json=args.summary_json, log_dir=args.log_dir, quiet=args.quiet,
                        node_params=node_params)
@@ -527,7 +530,10 @@ def _log_to_stderr(text: str) -> None:
 
 def run(cfg: SuiteConfig, log=_log_to_stderr) -> tuple[int, dict[str, Any]]:
     """Run the suite; returns (exit status, summary)."""
-    env = rosenv.apply_ros_defaults()
+    if cfg.domain_id is not None:
+        # --domain-id wins over an inherited ROS_DOMAIN_ID (for us and every child).
+        os.environ['ROS_DOMAIN_ID'] = str(cfg.domain_id)
+    rosenv.apply_ros_defaults()
     env = child_env(rosenv.ros_env())
     t_start = time.monotonic()
     summary: dict[str, Any] = {

@@ -91,6 +91,33 @@ def test_live_slope_matches_offline_sampled_model(spawn, tmp_path, fl, fv, compo
     assert heights[:len(seen)] == seen
 
 
+def test_domain_id_option_is_used(spawn, tmp_path, ros_domain):
+    """--domain-id sets the run's domain (for the runner and its nodes), not just the summary."""
+    summary_file = tmp_path / 'summary.json'
+    env = child_env(spawn.env)
+    # Without the option the runner would pick a random id: the summary tells which one ran.
+    env.pop('ROS_DOMAIN_ID', None)
+    proc = spawn(suite_cmd('--pattern', str(pattern_for('hill', 'hill', tmp_path)), '--hops', '2',
+                           '--perturb-every', '0', '--composed', '--domain-id', str(ros_domain),
+                           '--summary-json', str(summary_file), '--timeout', str(RUN_TIMEOUT),
+                           '-q'),
+                 name='suite', env=env)
+    assert proc.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(proc)
+    summary = json.loads(summary_file.read_text())
+    assert summary['domain_id'] == ros_domain
+    assert summary['apexes_analysed'] >= 2
+
+
+def test_constants_repeated_for_a_light_import_agree_with_the_model():
+    """suite.py repeats LAWS and RELEASE_RANGE (importing hop_ros.model loads numba)."""
+    from hop_ros import suite
+    from hop_ros.model.activation import RELEASE_RANGE
+    from hop_ros.model.muscle import LAWS
+
+    assert suite.LAWS == LAWS
+    assert suite.RELEASE_RANGE == RELEASE_RANGE
+
+
 def _wait_for_text(path, text: str, proc, timeout: float) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
