@@ -9,6 +9,7 @@ as ``metadata.yaml.bak``, numbered if that exists).
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,11 +18,13 @@ from mcap.reader import SeekingReader
 
 from hop_ros.bag import metadata as md
 from hop_ros.bag.errors import BagError
-from hop_ros.bag.reader import PrefixScan, check_file, natural_key
+from hop_ros.bag.reader import PrefixScan, _describe, check_file, natural_key
 from hop_ros.bag.typesupport import MessageType, first_field_is_header
 from hop_ros.bag.writer import McapFileWriter
 
 RECOVERED_SUFFIX = '.recovered.mcap'
+# What recover writes: <name>.recovered.mcap, or <name>.recoveredN.mcap when that exists.
+_RECOVERED = re.compile(r'\.recovered\d*\.mcap$')
 
 
 @dataclass
@@ -60,11 +63,13 @@ class RecoverReport:
 
 
 def _source_files(bag_dir: Path) -> list[Path]:
-    names = {p.name for p in bag_dir.glob('*.mcap') if not p.name.endswith(RECOVERED_SUFFIX)}
+    # Earlier recover outputs are never sources: their originals are copied again instead, so
+    # listing them as well would count every recovered message twice.
+    names = {p.name for p in bag_dir.glob('*.mcap') if not _RECOVERED.search(p.name)}
     try:
         meta = md.read_metadata(bag_dir)
         names.update(f.path for f in meta.files
-                     if not f.path.endswith(RECOVERED_SUFFIX) and (bag_dir / f.path).is_file())
+                     if not _RECOVERED.search(f.path) and (bag_dir / f.path).is_file())
     except BagError:
         pass  # a missing or damaged metadata.yaml is what we are here to rebuild
     return sorted((bag_dir / n for n in names), key=natural_key)
@@ -87,17 +92,32 @@ class _Topics:
         info.message_count += count
 
 
-def _complete_file(path: Path, topics: _Topics) -> md.FileInfo:
-    with open(path, 'rb') as fh:
-        summary = SeekingReader(fh).get_summary()
+def _complete_file(path: Path, topics: _Topics) -> tuple[md.FileInfo | None, str]:
+    """A complete file's FileInfo if its summary and every chunk check out, else (None, why).
+
+    A file with a footer can still have a damaged chunk or summary; keeping it would leave a bag
+    the strict reader refuses (with the advice to run recover), so such a file is copied too.
+    """
+    try:
+        with open(path, 'rb') as fh:
+            summary = SeekingReader(fh).get_summary()
+    except Exception as exc:  # noqa: BLE001 - a damaged summary: copy the data section instead
+        return None, f'damaged summary ({_describe(exc)})'
     if summary is None or summary.statistics is None:
-        raise BagError(f'{path}: complete but has no summary statistics')
+        return None, 'no summary statistics'
     stats = summary.statistics
+    scan = PrefixScan(path)
+    for _ in scan.records():
+        pass
+    if scan.problem or scan.message_count != stats.message_count:
+        return None, scan.problem or (f'summary says {stats.message_count} messages, its chunks '
+                                      f'hold {scan.message_count}')
     for channel in summary.channels.values():
         topics.add(channel, summary.schemas.get(channel.schema_id),
                    stats.channel_message_counts.get(channel.id, 0))
     return md.FileInfo(path.name, stats.message_start_time,
-                       stats.message_end_time - stats.message_start_time, stats.message_count)
+                       stats.message_end_time - stats.message_start_time,
+                       stats.message_count), ''
 
 
 def _recovered_name(source: Path) -> Path:
@@ -152,13 +172,16 @@ def recover_bag(bag_dir: str | os.PathLike) -> RecoverReport:
             report.files.append(FileOutcome(source.name, '', 0,
                                             str(exc).split(': ', 1)[-1]))
             continue
+        problem = check.problem
         if check.complete:
-            info = _complete_file(source, topics)
-            files.append(info)
-            report.files.append(FileOutcome(source.name, source.name, info.message_count))
-            continue
+            info, problem = _complete_file(source, topics)
+            if info is not None:
+                files.append(info)
+                report.files.append(FileOutcome(source.name, source.name, info.message_count))
+                continue
         info, scan = _copy_prefix(source, topics)
-        problem = check.problem + (f'; {scan.problem}' if scan.problem else '')
+        if scan.problem and scan.problem != problem:
+            problem += f'; {scan.problem}'
         if info is not None:
             files.append(info)
         report.files.append(FileOutcome(source.name, info.path if info else '',

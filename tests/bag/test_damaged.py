@@ -137,3 +137,35 @@ def test_recover_rebuilds_a_valid_bag_and_keeps_the_original(bag):
     # Recovering again is harmless: the recovered file is complete and kept.
     again = recover_bag(path)
     assert again.message_count == total
+
+
+def test_recover_run_again_and_again_never_counts_a_message_twice(bag):
+    path, _ = bag
+    _truncate(path / 'bag_0.mcap', 0.7)
+    first = recover_bag(path).message_count
+    for _ in range(3):  # each run leaves one more <name>.recoveredN.mcap beside the original
+        assert recover_bag(path).message_count == first
+        assert sum(1 for _ in read_bag(path)) == first
+        assert bag_info(path).message_count == first
+
+
+@pytest.mark.parametrize('damage', ['chunk', 'summary'])
+def test_recover_copies_a_file_with_a_footer_but_a_damaged_chunk_or_summary(bag, damage):
+    path, written = bag
+    f = path / 'bag_0.mcap'
+    data = f.read_bytes()
+    at = len(data) // 2 if damage == 'chunk' else len(data) - 400
+    damaged = data[:at] + bytes(300) + data[at + 300:]
+    f.write_bytes(damaged)
+    report = recover_bag(path)                                 # no traceback
+    assert report.files[0].problem and report.files[0].used.endswith('.recovered.mcap')
+    got = {}
+    for m in read_bag(path):                                   # strict read now succeeds
+        got.setdefault(m.topic, []).append(m.data)
+    for topic, msgs in got.items():
+        assert msgs == written[topic][:len(msgs)]
+    total = sum(len(v) for v in written.values())
+    assert 0 < report.message_count <= total
+    if damage == 'summary':                                    # every chunk was intact
+        assert report.message_count == total
+    assert f.read_bytes() == damaged                           # original untouched
