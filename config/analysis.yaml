@@ -1,6 +1,6 @@
-# Parameters of the analysis node (hop_ros.nodes.analysis). Use with
-#   ros2 run hop_ros analysis --ros-args --params-file config/analysis.yaml
-analysis:
+# Default parameters of the analysis node (hop_ros.nodes.analysis).
+# Load with: analysis --ros-args --params-file config/analysis.yaml
+/**:
   ros__parameters:
     output: ''             # bag directory for hopper/apex + hopper/apex_event ('' = no recording)
     compression: zstd      # none | zstd | lz4

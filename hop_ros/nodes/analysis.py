@@ -22,20 +22,17 @@ import math
 import sys
 
 import numpy as np
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.exceptions import InvalidParameterValueException
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from hop_ros.model.analysis import fit_return_map
+from hop_ros.nodes.common import (APEX_EVENT, APEX_TOPIC, EVENT_QOS, EVENT_TOPIC, RELEASE_EVENT,
+                                  declare_float, declare_int, declare_string, stamp_ns)
 
 NODE_NAME = 'analysis'
-APEX_TOPIC = 'hopper/apex'
-EVENT_TOPIC = 'hopper/apex_event'
 PAIRS_TOPIC = 'analysis/pairs'
 RETURN_MAP_TOPIC = 'analysis/return_map'
 APEX_TYPE = 'std_msgs/msg/Float64'
@@ -44,26 +41,11 @@ COMPRESSIONS = ('none', 'zstd', 'lz4')
 # Field order of analysis/return_map (documented so subscribers need not guess).
 RETURN_MAP_FIELDS = ('n', 'S', 'yfix', 'S_stderr', 'r2', 'spread')
 
-# Apex events are sparse (a few per second even far faster than real time), but each one
-# matters: reliable, and deep enough that a slow start of a subscriber loses nothing.
-EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                       reliability=ReliabilityPolicy.RELIABLE)
+# Inputs and outputs use common.EVENT_QOS (reliable, depth 100): sparse, and each one matters.
 # A fit over nearly collinear pairs needs a few iterations of "refit inside the window around
 # the current fixed point" to settle; three is plenty in practice (the window moves by << width).
 WINDOW_ITERATIONS = 3
 BAG_POLL_PERIOD = 0.5  # [s] wall time; only bounds how long a written apex waits in a chunk
-
-
-def _descriptor(description: str, *, read_only: bool = False, float_range=None,
-                int_range=None) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if float_range is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(float_range[0]),
-                                                     to_value=float(float_range[1]), step=0.0)]
-    if int_range is not None:
-        d.integer_range = [IntegerRange(from_value=int(int_range[0]), to_value=int(int_range[1]),
-                                        step=1)]
-    return d
 
 
 class AnalysisNode(Node):
@@ -71,26 +53,21 @@ class AnalysisNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self._output = self.declare_parameter(
-            'output', '', _descriptor(
-                "bag directory to record hopper/apex and hopper/apex_event into ('' = no "
-                'recording)', read_only=True)).value
-        self._compression = self.declare_parameter(
-            'compression', 'zstd', _descriptor(
-                f'chunk compression of the bag: {", ".join(COMPRESSIONS)}',
-                read_only=True)).value
-        self._min_pairs = self.declare_parameter(
-            'min_pairs', 4, _descriptor(
-                'perturbed pairs (pairs starting at a release) inside the fit window needed '
-                'before the return map is published', int_range=(1, 100000))).value
-        self._fit_halfwidth = self.declare_parameter(
-            'fit_halfwidth', 0.01, _descriptor(
-                'only pairs with |y_n - yfix| <= this enter the fit [m]; the return map is only '
-                'locally linear, and S is its slope at the fixed point (0 = use every pair)',
-                float_range=(0.0, 0.5))).value
-        if self._compression not in COMPRESSIONS:
-            raise InvalidParameterValueException(
-                'compression', self._compression, f'expected one of {", ".join(COMPRESSIONS)}')
+        self._output = declare_string(
+            self, 'output', '',
+            "Bag directory to record hopper/apex and hopper/apex_event into ('' = no "
+            'recording).', read_only=True)
+        self._compression = declare_string(
+            self, 'compression', 'zstd', 'Chunk compression of the bag.', choices=COMPRESSIONS,
+            read_only=True)
+        self._min_pairs = declare_int(
+            self, 'min_pairs', 4, 1, 100000,
+            'Perturbed pairs (pairs starting at a release) inside the fit window needed before '
+            'the return map is published.')
+        self._fit_halfwidth = declare_float(
+            self, 'fit_halfwidth', 0.01, 0.0, 0.5,
+            'Only pairs with |y_n - yfix| <= this [m] enter the fit; the return map is only '
+            'locally linear, and S is its slope at the fixed point (0 = use every pair).')
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         # Pair state: the previous event of the current chain (height, is_release), or None
@@ -165,20 +142,20 @@ class AnalysisNode(Node):
     def _on_event(self, msg: JointState) -> None:
         kind = msg.name[0] if len(msg.name) else ''
         height = float(msg.position[0]) if len(msg.position) else math.nan
-        if kind not in ('apex', 'release') or not math.isfinite(height):
+        if kind not in (APEX_EVENT, RELEASE_EVENT) or not math.isfinite(height):
             self._ignored += 1
             self.get_logger().warning(
                 f"ignored apex event name={list(msg.name)!r} position={list(msg.position)!r}: "
                 f"expected name ['apex'] or ['release'] and one finite height",
                 throttle_duration_sec=5.0)
             return
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self._last_stamp_ns is not None and stamp_ns < self._last_stamp_ns:
+        ns = stamp_ns(msg.header.stamp)
+        if self._last_stamp_ns is not None and ns < self._last_stamp_ns:
             # A sim clock that ran backwards means a new simulation: never pair across it.
             self.get_logger().warning('apex event stamp went backwards: starting a new chain')
             self._previous = None
-        self._last_stamp_ns = stamp_ns
-        if kind == 'release':
+        self._last_stamp_ns = ns
+        if kind == RELEASE_EVENT:
             self._previous = (height, True)
             return
         if self._previous is not None:
