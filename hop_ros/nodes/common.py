@@ -47,7 +47,7 @@ def _reliable(depth: int) -> QoSProfile:
 
 
 # Lockstep has at most a couple of samples of the per-step topics in flight; the depth is for
-# passive listeners (analysis, recorder) that drain slower than the loop runs and would
+# passive listeners (a recorder) that drain slower than the loop runs and would
 # otherwise lose samples of a KEEP_LAST history during a burst.
 STATE_QOS = _reliable(1000)
 # One answer per state: a deep queue would only hold stale answers the simulator ignores.
