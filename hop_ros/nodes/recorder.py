@@ -11,13 +11,15 @@ SIGINT/SIGTERM only set a flag (our own handlers, not rclpy's): a signal never i
 write half-way, and the bag is finished (last chunk, index, metadata.yaml) before exit.
 
     recorder [-o DIR] [--topics T ...] [--compression zstd|lz4|none] [--max-chunk-interval S]
-             [--chunk-size BYTES] [--split-size BYTES] [--split-duration S] [--ros-args ...]
+             [--chunk-size BYTES] [--split-size BYTES] [--split-duration S]
+             [--qos-history keep_all|keep_last] [--qos-depth N] [--ros-args ...]
 """
 
 from __future__ import annotations
 
 import argparse
 import fnmatch
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -30,7 +32,7 @@ from rclpy.task import Future
 from hop_ros.bag import metadata as md
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
-from hop_ros.nodes.common import descriptor
+from hop_ros.nodes.common import declare_string, descriptor
 
 QOS_HISTORIES = ('keep_all', 'keep_last')
 # The suite's topics (empty `topics` parameter = these); 'analysis/*' is a glob.
@@ -105,7 +107,8 @@ class Recorder(Node):
             ptype=ParameterType.PARAMETER_STRING_ARRAY))
         self.declare_parameter('output', '', desc('bag directory to create (default: '
                                                   'rosbag2_<date>-<time>)'))
-        self.declare_parameter('compression', 'zstd', desc('chunk compression: zstd, lz4, none'))
+        declare_string(self, 'compression', 'zstd', 'chunk compression',
+                       choices=tuple(COMPRESSIONS))
         self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE, desc(
             'close a chunk at this many bytes', ints=(1024, 1 << 30)))
         self.declare_parameter('max_chunk_interval', 1.0, desc(
@@ -126,8 +129,9 @@ class Recorder(Node):
         # keep_all on a reliable topic: when the recorder falls behind, DDS holds the publisher
         # back instead of overwriting what was not yet written (zero loss, at the price of
         # slowing a publisher that outruns the recorder). keep_last: rosbag2's behaviour.
-        self.declare_parameter('qos_history', 'keep_all', desc(
-            'keep_all (reliable topics never lose a message) | keep_last (qos_depth)'))
+        declare_string(self, 'qos_history', 'keep_all',
+                       'keep_all (reliable topics never lose a message) | keep_last (qos_depth)',
+                       choices=QOS_HISTORIES)
 
     def _params(self) -> dict:
         names = ('topics', 'output', 'compression', 'chunk_size', 'max_chunk_interval',
@@ -135,12 +139,6 @@ class Recorder(Node):
                  'qos_history')
         p = {n: self.get_parameter(n).value for n in names}
         p['topics'] = [t for t in (p['topics'] or []) if t]
-        if p['qos_history'] not in QOS_HISTORIES:
-            raise BagError(f'parameter qos_history={p["qos_history"]!r}: expected one of '
-                           f'{", ".join(QOS_HISTORIES)}')
-        if p['compression'] not in COMPRESSIONS:
-            raise BagError(f'parameter compression={p["compression"]!r}: expected one of '
-                           f'{", ".join(COMPRESSIONS)}')
         if p['split_size'] and p['split_size'] < p['chunk_size']:
             raise BagError(f'parameter split_size={p["split_size"]}: expected 0 or >= '
                            f'chunk_size ({p["chunk_size"]})')
@@ -199,7 +197,14 @@ class Recorder(Node):
         self.writer.poll()
 
     def finish_run(self, executor) -> None:
-        """After the stop signal: messages DDS already delivered are still written."""
+        """After the stop signal: messages DDS already delivered are still written.
+
+        A second SIGINT/SIGTERM meanwhile is ignored (as during run_node's teardown, which
+        follows): the default handlers would raise inside a write callback (a half-written
+        chunk) or, for SIGTERM, end the process with the bag unfinished.
+        """
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         executor.spin_until_future_complete(Future(), timeout_sec=self.drain_time)
 
     def destroy_node(self) -> None:
