@@ -19,14 +19,13 @@ from collections.abc import Sequence
 
 import rclpy
 from rcl_interfaces.msg import ParameterType
-from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.reader import TopicSpec, bag_topics, read_bag
-from hop_ros.nodes.common import descriptor
+from hop_ros.nodes.common import descriptor, flush
 from hop_ros.nodes.recorder import import_message_type
 
 CLOCK_TOPIC = '/clock'
@@ -192,12 +191,11 @@ class Player(Node):
         return sent
 
     def finish(self, timeout: float = 5.0) -> None:
-        """Give reliable subscribers the chance to receive the last messages."""
-        for pub in self._pubs.values():
-            try:
-                pub.wait_for_all_acked(Duration(seconds=timeout))
-            except Exception:  # noqa: BLE001 - best-effort on the way out
-                pass
+        """Give reliable subscribers the chance to receive the last messages (bounded in total)."""
+        try:
+            flush(self, timeout)
+        except Exception:  # noqa: BLE001 - best-effort on the way out
+            pass
 
 
 def _parse_cli(argv: Sequence[str]) -> list:
@@ -221,10 +219,17 @@ def _parse_cli(argv: Sequence[str]) -> list:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv if argv is None else argv)
     from rclpy.utilities import remove_ros_args
-    overrides = _parse_cli(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
+
+    from hop_ros.nodes.common import user_errors
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        rest = remove_ros_args(argv)[1:]
+        overrides = _parse_cli(rest)
+        rclpy.init(args=argv)
+    except Exception as exc:  # noqa: BLE001 - a malformed --ros-args line is a user error
+        print(f'player: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        return 2
     node = None
     try:
         node = Player(parameter_overrides=overrides)
@@ -238,12 +243,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         node.finish()
         node.get_logger().info(f'played {total} messages from {node.p["bag"]}')
         return 0
-    except BagError as exc:
-        print(f'player: error: {exc}', file=sys.stderr)
-        return 2
-    except (rclpy.exceptions.InvalidParameterValueException,
-            rclpy.exceptions.InvalidParameterTypeException) as exc:
-        print(f'player: error: {str(exc).splitlines()[0]}', file=sys.stderr)
+    except user_errors() as exc:  # a bad bag or parameter value: one line, exit status 2
+        print(f'player: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
