@@ -15,7 +15,7 @@ from pathlib import Path
 from mcap.reader import SeekingReader
 
 from hop_ros.bag.errors import BagError
-from hop_ros.bag.reader import PrefixScan, bag_files, check_file
+from hop_ros.bag.reader import PrefixScan, _describe, bag_files, check_file
 
 
 @dataclass
@@ -50,7 +50,8 @@ def _file_counts(path: Path, bag_dir: Path, allow_truncated: bool, warnings: lis
             try:
                 summary = SeekingReader(fh).get_summary()
             except Exception as exc:  # noqa: BLE001 - damaged summary is a user-facing error
-                raise BagError(f'{path}: damaged summary ({type(exc).__name__}: {exc})') from None
+                raise BagError(f'{path}: damaged summary ({_describe(exc)}); '
+                               f'run "hop-ros bag recover {bag_dir}"') from None
         if summary is None or summary.statistics is None:
             raise BagError(f'{path}: no summary statistics (not written by a rosbag2 writer?)')
         stats = summary.statistics

@@ -150,10 +150,12 @@ class McapFileWriter:
         if self.closed:
             return
         self.closed = True
-        self._mcap.finish()
-        self._stream.flush()
-        os.fsync(self._stream.fileno())
-        self._stream.close()
+        try:
+            self._mcap.finish()
+            self._stream.flush()
+            os.fsync(self._stream.fileno())
+        finally:
+            self._stream.close()
 
 
 class BagWriter:
@@ -192,6 +194,8 @@ class BagWriter:
     def add_topic(self, name: str, type_name: str, qos_profiles: list[dict] | None = None, *,
                   definition: str | None = None, type_hash: str | None = None) -> None:
         """Declare a topic. ``definition``/``type_hash`` override the installed ones (recover)."""
+        if self.closed:
+            raise BagError(f'{self.path}: bag is closed')
         if name in self._topics:
             known = self._topics[name][0].type
             if full_type_name(type_name) != known:
