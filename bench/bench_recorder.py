@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -108,7 +109,10 @@ def run(rate: float, seconds: float, workdir: Path, sample_memory: bool = False,
             if sample_memory:
                 rss.append(_rss_kib(rec.pid))
             time.sleep(1.0 if sample_memory else 0.1)
-        result = json.loads(pub.stdout.read().strip().splitlines()[-1])
+        lines = pub.stdout.read().strip().splitlines()
+        if pub.returncode != 0 or not lines:
+            raise SystemExit(f'bench publisher failed (exit status {pub.returncode}, no result)')
+        result = json.loads(lines[-1])
         time.sleep(0.3)  # let the last acknowledged messages pass the recorder's callback
         rosenv.stop(rec, sigint_timeout=30)
         times, seen = [], set()
@@ -156,7 +160,7 @@ def main() -> int:
                 print(json.dumps(run(rate, args.seconds, Path(tmp), depth=depth,
                                      recorder_args=args.recorder_args)), flush=True)
             for bag in Path(tmp).iterdir():  # keep the disk use of a long bench small
-                subprocess.run(['rm', '-rf', str(bag)], check=False)
+                shutil.rmtree(bag, ignore_errors=True)
         if args.memory_seconds > 0:
             res = run(args.memory_rate, args.memory_seconds, Path(tmp), sample_memory=True,
                       recorder_args=args.recorder_args, depth=args.depths[0])
