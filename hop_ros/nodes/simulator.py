@@ -61,7 +61,7 @@ from hop_ros.model.activation import RELEASE_RANGE
 from hop_ros.model.errors import ModelInputError
 from hop_ros.model.hopper import APEX, hold_step
 from hop_ros.model.muscle import ground_force
-from hop_ros.model.params import load_params
+from hop_ros.model.params import ARRAY_FIELDS, load_params
 from hop_ros.nodes.common import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_QOS, EVENT_QOS,
                                   EVENT_TOPIC, FORCE_TOPIC, GROUND_FRAME, HOPPER_JOINT,
                                   RELEASE_EVENT, RESET_SERVICE, STATE_QOS, STATE_TOPIC,
@@ -69,7 +69,7 @@ from hop_ros.nodes.common import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_Q
                                   declare_string, run_node, stamp_ns, time_msg)
 
 MODES = ('lockstep', 'realtime')
-_L0 = 0  # index of L0 in Params.as_array()
+_L0 = ARRAY_FIELDS.index('L0')  # in Params.as_array()
 MAX_BURST = 50  # realtime: most steps taken in one timer callback when catching up
 
 
@@ -121,6 +121,11 @@ class SimulatorNode(Node):
         except ModelInputError as exc:
             raise StartupError(str(exc)) from None
         self._p = params.as_array()
+        # The descriptor's range cannot know L0 (params_file): a drop from below it starts in
+        # stance, not from a release.
+        error = self._release_error(self._release_height)
+        if error:
+            raise StartupError(error)
         self._ts_ns = ts_ns
         # Ts_ns / 1e9 is the double nearest to the period (0.001 for 1 ms), as the core uses.
         self._ts = ts_ns / 1e9
@@ -176,11 +181,16 @@ class SimulatorNode(Node):
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         # Ranges and read-only flags are enforced by rclpy from the descriptors already.
         values = changed_values(params)
-        if 'release_height' in values and not values['release_height'] >= self._p[_L0]:
-            return SetParametersResult(successful=False, reason=(
-                f'release_height={values["release_height"]!r}: expected >= L0 = '
-                f'{self._p[_L0]:g} m'))
+        error = self._release_error(values['release_height']) if 'release_height' in values \
+            else None
+        if error:
+            return SetParametersResult(successful=False, reason=error)
         return SetParametersResult(successful=True)
+
+    def _release_error(self, height: float) -> str | None:
+        if height >= self._p[_L0]:
+            return None
+        return f'release_height={height!r}: expected >= L0 = {self._p[_L0]:g} m'
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
         values = changed_values(params)

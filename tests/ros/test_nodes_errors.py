@@ -199,3 +199,23 @@ def test_realtime_mode_runs_on_wall_clock(tools, ros_context):
         for node in (sim, act):
             executor.remove_node(node)
             node.destroy_node()
+
+
+def test_release_below_the_params_file_L0_is_a_startup_error(ros_context, tmp_path):
+    """The descriptor's range cannot know L0: the node checks release_height >= L0 itself, at
+    startup as at runtime."""
+    from hop_ros.nodes.common import StartupError
+
+    params = tmp_path / 'params.yaml'
+    params.write_text('params:\n  L0: 1.2\n', encoding='utf-8')
+    with pytest.raises(StartupError, match=r'release_height=1\.1: expected >= L0 = 1\.2 m'):
+        SimulatorNode(context=ros_context, parameter_overrides=[
+            Parameter('params_file', value=str(params)), Parameter('release_height', value=1.1)])
+    sim = SimulatorNode(context=ros_context, parameter_overrides=[
+        Parameter('params_file', value=str(params)), Parameter('release_height', value=1.3)])
+    try:
+        result = sim.set_parameters([Parameter('release_height', value=1.15)])[0]
+        assert not result.successful and 'expected >= L0 = 1.2 m' in result.reason
+        assert sim.set_parameters([Parameter('release_height', value=1.25)])[0].successful
+    finally:
+        sim.destroy_node()
