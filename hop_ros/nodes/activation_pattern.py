@@ -38,7 +38,7 @@ from hop_ros.model.activation import Pattern, activation_at, load_pattern
 from hop_ros.model.errors import ModelInputError
 from hop_ros.model.hopper import APEX, hold_step
 from hop_ros.model.muscle import LAWS
-from hop_ros.model.params import load_params
+from hop_ros.model.params import ARRAY_FIELDS, load_params
 from hop_ros.nodes.common import (ACTIVATION_JOINT, ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
                                   APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC,
                                   HOPPER_JOINT, RELEASE_EVENT, STATE_QOS, STATE_TOPIC,
@@ -47,7 +47,7 @@ from hop_ros.nodes.common import (ACTIVATION_JOINT, ACTIVATION_STAMPED_TOPIC, AC
 from hop_ros.paths import pattern_path
 
 KEEP = 16           # published values remembered (steps)
-_L0 = 0             # index of L0 in Params.as_array()
+_L0 = ARRAY_FIELDS.index('L0')   # in Params.as_array()
 KEEP_EVENTS = 8     # apex/release times remembered
 MATCH_NS = 2        # an announced apex within this of a predicted one is the same apex [ns]
 
@@ -75,6 +75,8 @@ class ActivationPatternNode(Node):
         except ModelInputError as exc:
             raise StartupError(str(exc)) from None
         self._genes = self._pattern.genes
+        # A pattern validated by _validate_parameters, taken by _apply_parameters.
+        self._candidate: Pattern | None = None
         self._ev = np.empty((4, 4))
         hold_step(1.1, 0.0, 0.0, 1e-3, self._p, self._ev)   # compile/load now
 
@@ -125,7 +127,7 @@ class ActivationPatternNode(Node):
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
-        candidate = getattr(self, '_candidate', None)
+        candidate = self._candidate
         if candidate is not None:
             self._pattern, self._candidate = candidate, None
             self._genes = self._pattern.genes
