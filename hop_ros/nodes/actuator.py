@@ -67,7 +67,8 @@ class ActuatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('actuator', **kwargs)
-        defaults = load_params()
+        # config/params.yaml, read once: the base every (re)built law starts from.
+        self._base = defaults = load_params()
         self._fl = declare_string(self, 'fl_model', 'hill',
                                   'Force-length law Fl.', choices=LAWS)
         self._fv = declare_string(self, 'fv_model', 'hill',
@@ -90,7 +91,8 @@ class ActuatorNode(Node):
             '(or activation_sync false) against a real-time loop.')
         self._activation = declare_float(
             self, 'initial_activation', 0.0, 0.0, 1.0,
-            'Activation used until the first valid activation message.')
+            'Activation used until the first valid activation message (read at startup only).',
+            read_only=True)
         try:
             self._law = self._build_law({})
         except ModelInputError as exc:
@@ -125,8 +127,7 @@ class ActuatorNode(Node):
             error = choice_error(name, value(name), choices)
             if error:
                 raise ModelInputError(error)
-        base = load_params()
-        params = Params(**{**base.to_dict(), 'fl_hill_width': value('fl_hill_width'),
+        params = Params(**{**self._base.to_dict(), 'fl_hill_width': value('fl_hill_width'),
                            **{name: value(name) for name in TABLE1}})
         return MuscleLaw(value('fl_model'), value('fv_model'), params)
 
