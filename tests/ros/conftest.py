@@ -22,22 +22,13 @@ from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from _suite_helpers import spin_until  # noqa: E402
+from _suite_helpers import ramp_genes, spin_until  # noqa: E402
 from hop_ros.model.activation import Pattern, save_pattern  # noqa: E402
 from hop_ros.nodes.common import (APEX_TOPIC, EVENT_QOS, EVENT_TOPIC, FORCE_TOPIC,  # noqa: E402
                                   COMMAND_QOS, STATE_QOS, STATE_TOPIC, stamp_ns)
 
 ROOT = Path(__file__).resolve().parents[2]
 WAIT = 30.0   # [s] upper bound of any wait; a test that needs it has failed anyway
-
-
-def ramp_genes(n_genes: int = 32) -> np.ndarray:
-    """Off over the flight after the apex, then ramping to full during stance: a pattern whose
-    activation changes inside every stance, so a step of misalignment would show."""
-    genes = np.ones(n_genes)
-    genes[:6] = 0.0
-    genes[6:9] = (0.25, 0.5, 0.75)
-    return genes
 
 
 @pytest.fixture

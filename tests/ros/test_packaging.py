@@ -113,11 +113,14 @@ def test_installed_executable_starts_and_stops_cleanly(colcon_install, ros_domai
     try:
         # Up means: the node's start-up line was logged (it then spins until SIGINT).
         deadline = time.monotonic() + 30.0
+        ready = False
         while time.monotonic() < deadline and proc.poll() is None:
-            if b'analysis' in log.read_bytes() and b'ready' in log.read_bytes():
+            text = log.read_bytes()
+            if b'[analysis]: ready' in text:
+                ready = True
                 break
             time.sleep(0.1)
-        assert proc.poll() is None, log.read_text(errors='replace')
+        assert ready and proc.poll() is None, log.read_text(errors='replace')
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=20) == 0, log.read_text(errors='replace')
     finally:
