@@ -206,6 +206,16 @@ def make_config(args: argparse.Namespace) -> SuiteConfig:
         raise UsageError(f'{pattern_file}: pattern is for M[{pattern.fl},{pattern.fv}], '
                          f'expected M[{args.fl},{args.fv}] (or pass --fl/--fv to match)')
     release = args.release_height if args.release_height is not None else pattern.release_height
+    if args.summary_json is not None:
+        # Checked before the run, so a long run never ends without its summary.
+        parent = args.summary_json.resolve().parent
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UsageError(f'--summary-json {args.summary_json}: cannot create {parent} '
+                             f'({exc.strerror or exc})') from None
+        if not os.access(parent, os.W_OK) or args.summary_json.is_dir():
+            raise UsageError(f'--summary-json {args.summary_json}: expected a writable file path')
     if args.record is not None and args.record.exists() and (
             not args.record.is_dir() or any(args.record.iterdir())):
         raise UsageError(f'--record {args.record}: already exists and is not an empty directory '
@@ -729,10 +739,16 @@ def run_from_args(args: argparse.Namespace) -> int:
     status, summary = run(cfg)
     if summary.get('S') is not None:
         summary['offline'] = offline_reference(cfg)
-    if cfg.summary_json is not None:
-        write_summary(cfg.summary_json, summary)
     if not cfg.quiet:
         _print_summary(summary)
+    if cfg.summary_json is not None:
+        try:
+            write_summary(cfg.summary_json, summary)
+        except OSError as exc:
+            # The run's results were printed above; say in one line why the file is missing.
+            print(f'hop-ros suite: error: --summary-json {cfg.summary_json}: cannot write '
+                  f'({exc.strerror or exc})', file=sys.stderr)
+            return EXIT_USAGE
     if status == EXIT_FAILED:
         print(f'hop-ros suite: {summary["status"]}', file=sys.stderr)
     return status

@@ -160,10 +160,13 @@ def test_ctrl_c_stops_every_process_and_writes_summary(spawn, tmp_path):
     (['--pattern', '/nonexistent/pattern.yaml'], '/nonexistent/pattern.yaml'),
     (['--fl', 'linear', '--pattern', 'PATTERN'], 'expected M[linear,hill]'),
     (['-p', 'nobody.x=1'], 'NODE.NAME=VALUE'),
+    (['--summary-json', 'BLOCKED/summary.json'], '--summary-json'),
 ])
 def test_bad_input_is_one_line_and_exit_2(spawn, tmp_path, args, word):
     pattern = pattern_for('hill', 'hill', tmp_path)
-    args = [str(pattern) if a == 'PATTERN' else a for a in args]
+    (tmp_path / 'blocked').write_text('a file where a directory is expected')
+    args = [str(pattern) if a == 'PATTERN' else
+            a.replace('BLOCKED', str(tmp_path / 'blocked')) for a in args]
     proc = spawn(suite_cmd(*args), name='suite_bad', env=child_env(spawn.env))
     assert proc.wait(timeout=60) == 2
     out = spawn.output(proc)
