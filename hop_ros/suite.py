@@ -214,8 +214,8 @@ def make_config(args: argparse.Namespace) -> SuiteConfig:
         except OSError as exc:
             raise UsageError(f'--summary-json {args.summary_json}: cannot create {parent} '
                              f'({exc.strerror or exc})') from None
-        if not os.access(parent, os.W_OK) or args.summary_json.is_dir():
-            raise UsageError(f'--summary-json {args.summary_json}: expected a writable file path')
+        if not os.access(parent, os.W_OK):
+            raise UsageError(f'--summary-json {args.summary_json}: {parent} is not writable')
     if args.record is not None and args.record.exists() and (
             not args.record.is_dir() or any(args.record.iterdir())):
         raise UsageError(f'--record {args.record}: already exists and is not an empty directory '
@@ -240,6 +240,9 @@ def make_config(args: argparse.Namespace) -> SuiteConfig:
     }
     for node, name, value in args.params:
         node_params[node][name] = value
+    # `-p simulator.release_height=...` wins over --release-height, for the runner's own
+    # re-drops and offline reference too.
+    release = node_params['simulator']['release_height']
     return SuiteConfig(fl=args.fl, fv=args.fv, hops=args.hops,
                        pattern_file=Path(pattern_file).resolve(), release_height=float(release),
                        perturb_every=args.perturb_every, perturb_size=args.perturb_size,
