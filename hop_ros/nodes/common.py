@@ -221,7 +221,7 @@ def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
     (the simulator) ends the spin when it completes; a node with ``finish_run(executor)`` gets
     that call after the spin (the recorder drains what DDS already delivered).
     Status: 0 after Ctrl-C/SIGTERM or a finished run, 2 for a user error (one log line naming
-    the value), as every hop_ros command.
+    the value), as every hop_ros command; else the node's ``exit_status`` if it has one.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -262,6 +262,8 @@ def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
+            # A node that failed at its job after starting (the recorder's disk is full) says so.
+            status = status or int(getattr(node, 'exit_status', 0) or 0)
         rclpy.try_shutdown()
     return status
 

@@ -84,6 +84,10 @@ class Recorder(Node):
         self._depth = p['qos_depth']
         self._keep_all = p['qos_history'] == 'keep_all'
         self.drain_time = p['stop_drain']
+        # Completed when recording cannot go on (run_node then ends the spin); exit_status is
+        # what the process returns.
+        self.done = Future()
+        self.exit_status = 0
         output = p['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.writer = BagWriter(
             output, compression=p['compression'], chunk_size=p['chunk_size'],
@@ -183,9 +187,14 @@ class Recorder(Node):
         now = time.time_ns
 
         def on_message(data: bytes) -> None:
+            if self.done.done():
+                return
             # Receive time is taken here: EventsExecutor fails ("null argument to internal
             # routine") on raw subscriptions whose callback asks for the MessageInfo.
-            write(topic, data, now())
+            try:
+                write(topic, data, now())
+            except OSError as exc:
+                self._write_failed(exc)
 
         self._subscriptions_by_topic[topic] = self.create_subscription(
             msg_type, topic, on_message, qos, raw=True)
@@ -194,7 +203,19 @@ class Recorder(Node):
     # -- lifecycle -----------------------------------------------------------------------------
 
     def _tick(self) -> None:
-        self.writer.poll()
+        if self.done.done():
+            return
+        try:
+            self.writer.poll()
+        except OSError as exc:
+            self._write_failed(exc)
+
+    def _write_failed(self, exc: OSError) -> None:
+        """Disk full, file gone, ...: stop recording, keep what is written, exit non-zero."""
+        self.get_logger().error(f'cannot write {self.writer.path}: {exc.strerror or exc}; '
+                                f'stopping (the bag keeps what was written before)')
+        self.exit_status = 1
+        self.done.set_result('write failed')
 
     def finish_run(self, executor) -> None:
         """After the stop signal: messages DDS already delivered are still written.
@@ -214,7 +235,14 @@ class Recorder(Node):
 
     def close_bag(self) -> None:
         if not self.writer.closed:
-            self.writer.close()
+            try:
+                self.writer.close()
+            except OSError as exc:
+                self.get_logger().error(
+                    f'cannot finish {self.writer.path}: {exc.strerror or exc}; what was written '
+                    f'up to the last complete chunk is readable (hop-ros bag recover)')
+                self.exit_status = 1
+                return
             counts = ', '.join(f'{t}: {n}' for t, n in self.writer.counts().items())
             self.get_logger().info(f'closed {self.writer.path}: {self.writer.message_count} '
                                    f'messages ({counts or "no topics"})')
