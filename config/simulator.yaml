@@ -9,5 +9,6 @@
     max_hops: 0               # end the run after this many apexes (0 = unlimited)
     max_sim_time: 0.0         # [s] end the run at this simulation time (0.0 = unlimited)
     min_subscribers: 1        # start once hopper/state has this many matched subscriptions
+    start_after_nodes: ['']   # ... and these nodes (by name) listen to hopper/state or apex_event
     start_delay: 0.25         # [s] then wait this long (the other nodes' links match too)
     params_file: ''           # model parameters (L0, m, g, ground_clamp); '' = config/params.yaml

@@ -55,6 +55,7 @@ STATE_TOPIC = 'hopper/state'
 PAIRS_TOPIC = 'analysis/pairs'
 RETURN_MAP_TOPIC = 'analysis/return_map'
 RESET_SERVICE = 'hopper/reset'
+RUNNER_NODE = 'hop_suite'
 
 
 class UsageError(Exception):
@@ -227,8 +228,11 @@ def make_config(args: argparse.Namespace) -> SuiteConfig:
         'simulator': {'release_height': float(release),
                       'control_period': float(args.control_period), 'mode': args.mode,
                       # Start stepping once the actuator, activation_pattern and the
-                      # runner listen (see RunObserver: the start gate).
-                      'min_subscribers': 3},
+                      # runner listen (see RunObserver: the start gate), and, by name (a
+                      # recorder would count too), once the analysis node listens as well.
+                      'min_subscribers': 3,
+                      'start_after_nodes': ['analysis', 'actuator', 'activation_pattern',
+                                            RUNNER_NODE]},
         'actuator': {'fl_model': args.fl, 'fv_model': args.fv},
         'activation_pattern': {'pattern_file': str(Path(pattern_file).resolve()),
                                'fl_model': args.fl, 'fv_model': args.fv},
@@ -362,7 +366,7 @@ class RunObserver:
 
         self.cfg = cfg
         self.log = log
-        self.node = rclpy.create_node('hop_suite', context=context,
+        self.node = rclpy.create_node(RUNNER_NODE, context=context,
                                       start_parameter_services=False)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE)

@@ -25,7 +25,8 @@ Modes (read-only parameter ``mode``):
   (held), counted and warned about.
 
 The run starts ``start_delay`` s after ``hopper/state`` has ``min_subscribers`` matched
-subscriptions (and, in lockstep, ``muscle/force`` a publisher), and ends by itself after
+subscriptions (and, in lockstep, ``muscle/force`` a publisher, and every node named in
+``start_after_nodes`` subscribes to ``hopper/state`` or ``hopper/apex_event``), and ends by itself after
 ``max_hops`` apexes or ``max_sim_time`` seconds (0 = unlimited) or if the state stops being
 finite.
 
@@ -51,7 +52,7 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -66,6 +67,7 @@ from hop_ros.nodes.common import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_Q
                                   EVENT_TOPIC, FORCE_TOPIC, GROUND_FRAME, HOPPER_JOINT,
                                   RELEASE_EVENT, RESET_SERVICE, STATE_QOS, STATE_TOPIC,
                                   StartupError, changed_values, declare_float, declare_int,
+                                  descriptor,
                                   declare_string, run_node, stamp_ns, time_msg)
 
 MODES = ('lockstep', 'realtime')
@@ -103,6 +105,12 @@ class SimulatorNode(Node):
             self, 'min_subscribers', 1, 0, 1000,
             'Start once hopper/state has this many matched subscriptions (e.g. 2 to wait for '
             'the actuator and the activation_pattern node).')
+        # Subscriber counts cannot tell who listens (a recorder counts too); names can.
+        self._start_after = [n for n in self.declare_parameter(
+            'start_after_nodes', [''], descriptor(
+                'Also wait until each of these nodes subscribes to hopper/state or '
+                'hopper/apex_event (names from the ROS graph; empty = do not wait for names).',
+                ptype=ParameterType.PARAMETER_STRING_ARRAY)).value if n]
         self._start_delay = declare_float(
             self, 'start_delay', 0.25, 0.0, 60.0,
             'Seconds to wait once the start condition holds, so that the other nodes\' own '
@@ -213,7 +221,7 @@ class SimulatorNode(Node):
         self._state_subscribers, self._force_publishers = subscribers, publishers
         if not self.started:
             ready = subscribers >= self._min_subscribers and (
-                self._mode == 'realtime' or publishers >= 1)
+                self._mode == 'realtime' or publishers >= 1) and self._named_listeners_present()
             if not ready:
                 self._ready_since = None
             elif self._ready_since is None:
@@ -234,6 +242,14 @@ class SimulatorNode(Node):
                 f'(t = {self.step * self._ts:.6f} s) after {waited:.1f} s; '
                 f'{publishers} publisher(s) of {FORCE_TOPIC}; waiting and re-sending the state')
             self._publish_state()
+
+    def _named_listeners_present(self) -> bool:
+        if not self._start_after:
+            return True
+        names = {info.node_name
+                 for topic in (STATE_TOPIC, EVENT_TOPIC)
+                 for info in self.get_subscriptions_info_by_topic(self.resolve_topic_name(topic))}
+        return all(name in names for name in self._start_after)
 
     def _start(self) -> None:
         self.started = True
