@@ -143,10 +143,9 @@ def fixed_points(fl: str, fv: str, genes, params: Params | None = None, *,
         # noise, not fixed points.
         if max(abs(a), abs(b)) < IDENTITY_TOL:
             continue
-        if a * b < 0.0:
-            y = float(brentq(gap, ys[i], ys[i + 1], xtol=1e-13, rtol=1e-14))
-        else:
+        if a * b >= 0.0:
             continue
+        y = float(brentq(gap, ys[i], ys[i + 1], xtol=1e-13, rtol=1e-14))
         S = slope(fl, fv, genes, y, params, grid_step=grid_step, control_period=control_period)
         points.append(FixedPoint(y, S, bool(abs(S) < 1.0)))
     return points, False
@@ -263,6 +262,7 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
     The primary fixed point is the one the iterated map reaches from the pattern's release height
     (the periodic hop the pattern was optimised for); if it reaches none, the fixed point nearest
     the release height. Convergence is checked from every release height of the return map.
+    With ``control_period`` everything but CEL is of the sampled-control model.
     """
     params = params or Params()
     genes = np.asarray(genes, dtype=float)
@@ -270,7 +270,9 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
     y0s = np.round(np.linspace(*RETURN_MAP_RANGE, map_points), 6)
     y1s = return_map(fl, fv, genes, y0s, params, **kw)
     points, identity = fixed_points(fl, fv, genes, params, release_height=release_height, **kw)
-    finals, conv = iterate_map(fl, fv, genes, y0s, params, **kw)
+    # The release heights of the map and the pattern's own release height, iterated together.
+    finals, conv = iterate_map(fl, fv, genes, np.append(y0s, release_height), params, **kw)
+    (y_start, finals), (ok_start, conv) = (finals[-1], finals[:-1]), (conv[-1], conv[:-1])
     stable_pts = [p for p in points if p.stable]
 
     def reaches_stable(y_final: float, ok: bool) -> bool:
@@ -281,7 +283,6 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
     if identity:
         primary = points[0]
     else:
-        (y_start,), (ok_start,) = iterate_map(fl, fv, genes, [release_height], params, **kw)
         hits = [p for p in points if ok_start and abs(p.y - y_start) < 1e-6]
         if hits:
             primary = hits[0]
@@ -292,7 +293,9 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
         stable = False
     else:
         yfix, S, stable = primary.y, primary.S, primary.stable
-        res = simulate_cycles(fl, fv, genes, yfix, params, grid_step=grid_step)
+        # f and P of the model analysed (sampled or continuous); CEL from the continuous stance,
+        # the only one with a force-length trace.
+        res = simulate_cycles(fl, fv, genes, yfix, params, **kw)
         T = float(res.T[0])
         f = 1.0 / T
         P = float(performance(res.y1[0], T, params))

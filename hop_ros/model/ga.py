@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hop_ros.model.activation import GRID_STEP, LEVELS, N_GENES, Pattern
-from hop_ros.model.analysis import performance
+from hop_ros.model.analysis import IDENTITY_TOL, performance
 from hop_ros.model.batch import simulate_cycles
+from hop_ros.model.errors import ModelInputError
 from hop_ros.model.muscle import model_codes
 from hop_ros.model.params import Params
 
@@ -45,8 +46,6 @@ class GAConfig:
     y0_initial: float = Y0_INITIAL
 
     def __post_init__(self) -> None:
-        from hop_ros.model.errors import ModelInputError
-
         if self.population < 4 or self.generations < 1:
             raise ModelInputError(f'population={self.population}, generations='
                                   f'{self.generations}: expected population >= 4 and '
@@ -184,7 +183,7 @@ def full_activation_candidate(fl: str, fv: str, params: Params | None = None,
     genes = np.ones(cfg.n_genes)
     probe = np.linspace(1.01, 1.3, 30)
     res = simulate_cycles(fl, fv, genes, probe, params, grid_step=cfg.grid_step)
-    if not np.all(res.ok) or np.max(np.abs(res.y1 - probe)) > 1e-9:
+    if not np.all(res.ok) or np.max(np.abs(res.y1 - probe)) >= IDENTITY_TOL:
         return None
 
     def cycle_time_excess(y: float) -> float:
@@ -213,7 +212,6 @@ def optimize_pattern(fl: str, fv: str, seed: int = 0, repetitions: int = 1,
     the GA's random values in them.
     """
     if unconstrained not in UNCONSTRAINED_CHOICES:
-        from hop_ros.model.errors import ModelInputError
         raise ModelInputError(f'unconstrained={unconstrained!r}: expected one of '
                               f'{", ".join(UNCONSTRAINED_CHOICES)}')
     cfg = config or GAConfig()
