@@ -12,7 +12,12 @@ import math
 import sys
 from pathlib import Path
 
+from hop_ros import suite
+from hop_ros.bag import cli as bag_cli
+from hop_ros.bag.errors import BagError
+from hop_ros.model.activation import RELEASE_RANGE
 from hop_ros.model.errors import ModelInputError
+from hop_ros.model.ga import UNCONSTRAINED_CHOICES
 from hop_ros.model.muscle import LAWS
 
 EXIT_USAGE = 2
@@ -36,12 +41,14 @@ def _law(value: str) -> str:
 
 
 def _height(value: str) -> float:
+    lo, hi = RELEASE_RANGE
+    expected = f'{value!r}: expected a number in [{lo}, {hi}] m'
     try:
         y = float(value)
     except ValueError:
-        raise argparse.ArgumentTypeError(f'{value!r}: expected a number in [1.0, 1.5] m') from None
-    if not (math.isfinite(y) and 1.0 <= y <= 1.5):
-        raise argparse.ArgumentTypeError(f'{value!r}: expected a number in [1.0, 1.5] m')
+        raise argparse.ArgumentTypeError(expected) from None
+    if not (math.isfinite(y) and lo <= y <= hi):
+        raise argparse.ArgumentTypeError(expected)
     return y
 
 
@@ -148,28 +155,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--repetitions', type=int, default=3)
     p.add_argument('--save-patterns', help='with --optimize: write the patterns to this directory')
-    p.add_argument('--unconstrained', choices=('hold', 'keep'), default='hold',
+    p.add_argument('--unconstrained', choices=UNCONSTRAINED_CHOICES, default='hold',
                    help='with --optimize: what to do with genes no stance used (default hold)')
     p.add_argument('--json', help='write the results as JSON to this file')
     p.add_argument('--figures', help='write PNG figures to this directory')
     p.add_argument('--progress', action='store_true')
     p.set_defaults(func=_cmd_reproduce)
 
-    for module in ('hop_ros.suite', 'hop_ros.bag.cli'):
-        _register(module, sub)
+    suite.register(sub)
+    bag_cli.register(sub)
     return parser
-
-
-def _register(module: str, sub) -> None:
-    import importlib
-
-    try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name and module.startswith(exc.name):
-            return  # that part of the package is not installed
-        raise
-    mod.register(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -177,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ModelInputError, CliError) as exc:
+    except (ModelInputError, BagError, CliError) as exc:
         print(f'hop-ros: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
     except OSError as exc:  # a file or directory the user named cannot be read or written
@@ -187,11 +182,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print('hop-ros: interrupted', file=sys.stderr)
         return 130
-    except Exception as exc:  # noqa: BLE001 - user errors from other layers carry their own type
-        if exc.__class__.__name__ == 'BagError':
-            print(f'hop-ros: error: {exc}', file=sys.stderr)
-            return EXIT_USAGE
-        raise
 
 
 if __name__ == '__main__':
