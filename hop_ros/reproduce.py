@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from hop_ros.model.activation import Pattern, load_pattern, save_pattern
+from hop_ros.model.activation import N_GENES, Pattern, load_pattern, save_pattern
 from hop_ros.model.analysis import PatternAnalysis, analyze_pattern
 from hop_ros.model.ga import mean_pattern, optimize_pattern
 from hop_ros.model.muscle import LAWS
@@ -132,7 +132,7 @@ def model_choices(params: Params | None = None) -> list[dict]:
         rows.append({'choice': f'fl_hill_width={reading}',
                      'measure': 'M[hill,constant] yfix, A = 1 (m)',
                      'value': cand.y0, 'paper': paper['hill,constant']['yfix']})
-    ones = [1.0] * 32
+    ones = [1.0] * N_GENES
     for height in ('apex', 'hop'):
         p = params.replace(fitness_height=height)
 
