@@ -38,24 +38,22 @@ from pathlib import Path
 from typing import Any
 
 from hop_ros import rosenv
+from hop_ros.interfaces import (COMPRESSIONS, EVENT_TOPIC, EXECUTORS, LOOP_NODES, MODES, PAIRS_TOPIC,
+                                RESET_SERVICE, RETURN_MAP_FIELDS, RETURN_MAP_TOPIC, STATE_TOPIC,
+                                SUITE_RUNNER)
 
-NODES = ('simulator', 'actuator', 'activation_pattern', 'analysis')
+NODES = LOOP_NODES
 # Start order: the listeners first, the simulator (which starts the clock) last, so the initial
 # release is heard by the analysis node.
 START_ORDER = ('analysis', 'actuator', 'activation_pattern', 'simulator')
 # Stop order: the simulator first (no new steps), the analysis node last (it closes the bag).
 STOP_ORDER = ('simulator', 'activation_pattern', 'actuator', 'analysis')
 LAWS = ('constant', 'linear', 'hill')
-MODES = ('lockstep', 'realtime')
 RELEASE_RANGE = (1.0, 1.5)        # [m], what a pattern file / the simulator accept
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONTAINER_FLAG = '--composed-container'
-APEX_EVENT_TOPIC = 'hopper/apex_event'
-STATE_TOPIC = 'hopper/state'
-PAIRS_TOPIC = 'analysis/pairs'
-RETURN_MAP_TOPIC = 'analysis/return_map'
-RESET_SERVICE = 'hopper/reset'
-RUNNER_NODE = 'hop_suite'
+APEX_EVENT_TOPIC = EVENT_TOPIC
+RUNNER_NODE = SUITE_RUNNER
 
 
 class UsageError(Exception):
@@ -127,13 +125,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         help='simulator stepping (lockstep)')
     parser.add_argument('--record', type=Path, metavar='DIR',
                         help='record hopper/apex and hopper/apex_event into this bag directory')
-    parser.add_argument('--compression', choices=('none', 'zstd', 'lz4'), default='zstd',
+    parser.add_argument('--compression', choices=COMPRESSIONS, default='zstd',
                         help='bag chunk compression (zstd)')
     parser.add_argument('--summary-json', type=Path, metavar='FILE',
                         help='write the run summary here (JSON)')
     parser.add_argument('--composed', action='store_true',
                         help='run the four nodes in one process on one executor')
-    parser.add_argument('--executor', choices=('events', 'single'), default='events',
+    parser.add_argument('--executor', choices=EXECUTORS, default='events',
                         help='executor of every node process, or of the --composed one '
                         '(events = rclpy.experimental.EventsExecutor, single = '
                         'SingleThreadedExecutor)')
@@ -668,8 +666,6 @@ def _wait_done(cfg, children, observer, executor, stop, deadline):
 
 
 def _fill_results(summary: dict[str, Any], obs: RunObserver) -> None:
-    from hop_ros.nodes.analysis import RETURN_MAP_FIELDS
-
     est = dict(zip(RETURN_MAP_FIELDS, obs.estimate)) if obs.estimate else {}
     summary.update({
         'apex_heights': [e[1] for e in obs.events if e[0] == 'apex'],

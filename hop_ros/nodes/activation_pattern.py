@@ -39,11 +39,11 @@ from hop_ros.model.errors import ModelInputError
 from hop_ros.model.hopper import APEX, hold_step
 from hop_ros.model.muscle import LAWS
 from hop_ros.model.params import ARRAY_FIELDS, load_params
-from hop_ros.nodes.common import (ACTIVATION_JOINT, ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
-                                  APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC,
-                                  HOPPER_JOINT, RELEASE_EVENT, STATE_QOS, STATE_TOPIC,
-                                  StartupError, changed_values, choice_error, declare_string,
-                                  stamp_ns)
+from hop_ros.interfaces import (ACTIVATION_JOINT, ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
+                                APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC, HOPPER_JOINT,
+                                RELEASE_EVENT, STATE_QOS, STATE_TOPIC)
+from hop_ros.nodes.common import (StartupError, changed_values, choice_error, declare_string,
+                                  profile, stamp_ns)
 from hop_ros.paths import pattern_path
 
 KEEP = 16           # published values remembered (steps)
@@ -89,11 +89,11 @@ class ActivationPatternNode(Node):
         self._warned_unpredicted = False
 
         self._stamped_msg = JointState(name=[ACTIVATION_JOINT], position=[0.0])
-        self._pub = self.create_publisher(Float64, ACTIVATION_TOPIC, COMMAND_QOS)
+        self._pub = self.create_publisher(Float64, ACTIVATION_TOPIC, profile(COMMAND_QOS))
         self._stamped_pub = self.create_publisher(JointState, ACTIVATION_STAMPED_TOPIC,
-                                                  COMMAND_QOS)
-        self.create_subscription(JointState, STATE_TOPIC, self._on_state, STATE_QOS)
-        self.create_subscription(JointState, EVENT_TOPIC, self._on_event, EVENT_QOS)
+                                                  profile(COMMAND_QOS))
+        self.create_subscription(JointState, STATE_TOPIC, self._on_state, profile(STATE_QOS))
+        self.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(f'replaying {self._describe()}')

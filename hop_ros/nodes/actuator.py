@@ -41,10 +41,10 @@ from std_msgs.msg import Float64
 from hop_ros.model.errors import ModelInputError
 from hop_ros.model.muscle import LAWS, MuscleLaw
 from hop_ros.model.params import FL_HILL_WIDTHS, Params, load_params
-from hop_ros.nodes.common import (ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC, COMMAND_QOS,
-                                  FORCE_TOPIC, HOPPER_JOINT, MUSCLE_JOINT, STATE_QOS,
-                                  STATE_TOPIC, StartupError, changed_values, choice_error,
-                                  declare_bool, declare_float, declare_string, stamp_ns)
+from hop_ros.interfaces import (ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC, COMMAND_QOS,
+                                FORCE_TOPIC, HOPPER_JOINT, MUSCLE_JOINT, STATE_QOS, STATE_TOPIC)
+from hop_ros.nodes.common import (StartupError, changed_values, choice_error, declare_bool,
+                                  declare_float, declare_string, profile, stamp_ns)
 
 # Table 1 values the muscle force depends on: name -> (range, description). Ranges are wide
 # physical bounds; Params checks the finer constraints (signs, Lopt < L0).
@@ -106,11 +106,11 @@ class ActuatorNode(Node):
         self.answers = 0
 
         self._force_msg = JointState(name=[MUSCLE_JOINT], position=[0.0], effort=[0.0])
-        self._force_pub = self.create_publisher(JointState, FORCE_TOPIC, COMMAND_QOS)
-        self.create_subscription(JointState, STATE_TOPIC, self._on_state, STATE_QOS)
-        self.create_subscription(Float64, ACTIVATION_TOPIC, self._on_activation, COMMAND_QOS)
+        self._force_pub = self.create_publisher(JointState, FORCE_TOPIC, profile(COMMAND_QOS))
+        self.create_subscription(JointState, STATE_TOPIC, self._on_state, profile(STATE_QOS))
+        self.create_subscription(Float64, ACTIVATION_TOPIC, self._on_activation, profile(COMMAND_QOS))
         self._stamped_sub = self.create_subscription(
-            JointState, ACTIVATION_STAMPED_TOPIC, self._on_stamped_activation, COMMAND_QOS)
+            JointState, ACTIVATION_STAMPED_TOPIC, self._on_stamped_activation, profile(COMMAND_QOS))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_timer(0.005, self._check_pending)

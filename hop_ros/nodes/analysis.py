@@ -29,19 +29,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from hop_ros.model.analysis import fit_return_map
-from hop_ros.nodes.common import (APEX_EVENT, APEX_TOPIC, EVENT_QOS, EVENT_TOPIC, RELEASE_EVENT,
-                                  declare_float, declare_int, declare_string, stamp_ns)
+from hop_ros.interfaces import (ANALYSIS, APEX_EVENT, APEX_TOPIC, COMPRESSIONS, EVENT_QOS,
+                                EVENT_TOPIC, PAIRS_TOPIC, RELEASE_EVENT, RETURN_MAP_FIELDS,
+                                RETURN_MAP_TOPIC, TOPIC_TYPES)
+from hop_ros.nodes.common import declare_float, declare_int, declare_string, profile, stamp_ns
 
-NODE_NAME = 'analysis'
-PAIRS_TOPIC = 'analysis/pairs'
-RETURN_MAP_TOPIC = 'analysis/return_map'
-APEX_TYPE = 'std_msgs/msg/Float64'
-EVENT_TYPE = 'sensor_msgs/msg/JointState'
-COMPRESSIONS = ('none', 'zstd', 'lz4')
-# Field order of analysis/return_map (documented so subscribers need not guess).
-RETURN_MAP_FIELDS = ('n', 'S', 'yfix', 'S_stderr', 'r2', 'spread')
-
-# Inputs and outputs use common.EVENT_QOS (reliable, depth 100): sparse, and each one matters.
 # A fit over nearly collinear pairs needs a few iterations of "refit inside the window around
 # the current fixed point" to settle; three is plenty in practice (the window moves by << width).
 WINDOW_ITERATIONS = 3
@@ -52,7 +44,7 @@ class AnalysisNode(Node):
     """Forms apex pairs, fits the return map, and records the apexes (see module docstring)."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__(NODE_NAME, **kwargs)
+        super().__init__(ANALYSIS, **kwargs)
         self._output = declare_string(
             self, 'output', '',
             "Bag directory to record hopper/apex and hopper/apex_event into ('' = no "
@@ -80,27 +72,28 @@ class AnalysisNode(Node):
         self._estimate = None
         self._ignored = 0
 
-        self._pairs_pub = self.create_publisher(Float64MultiArray, PAIRS_TOPIC, EVENT_QOS)
-        self._map_pub = self.create_publisher(Float64MultiArray, RETURN_MAP_TOPIC, EVENT_QOS)
+        self._pairs_pub = self.create_publisher(Float64MultiArray, PAIRS_TOPIC, profile(EVENT_QOS))
+        self._map_pub = self.create_publisher(Float64MultiArray, RETURN_MAP_TOPIC, profile(EVENT_QOS))
 
         self._bag = None
         if self._output:
             self._bag = _open_bag(self._output, self._compression)
-            offered = [default_qos_dict(reliable=True, depth=EVENT_QOS.depth)]
-            self._bag.add_topic(APEX_TOPIC, APEX_TYPE, offered)
-            self._bag.add_topic(EVENT_TOPIC, EVENT_TYPE, offered)
+            offered = [default_qos_dict(reliable=EVENT_QOS.reliable, depth=EVENT_QOS.depth,
+                                        transient_local=EVENT_QOS.transient_local)]
+            self._bag.add_topic(APEX_TOPIC, TOPIC_TYPES[APEX_TOPIC], offered)
+            self._bag.add_topic(EVENT_TOPIC, TOPIC_TYPES[EVENT_TOPIC], offered)
             # Apexes are sparse: without this timer a chunk could stay open (unwritten) for a
             # long time, and a SIGKILL would lose it.
             self.create_timer(BAG_POLL_PERIOD, self._poll_bag)
             # Raw subscriptions: the bag gets the exact CDR bytes that were on the wire.
-            self.create_subscription(Float64, APEX_TOPIC, self._on_raw_apex, EVENT_QOS,
+            self.create_subscription(Float64, APEX_TOPIC, self._on_raw_apex, profile(EVENT_QOS),
                                      raw=True)
-            self.create_subscription(JointState, EVENT_TOPIC, self._on_raw_event, EVENT_QOS,
+            self.create_subscription(JointState, EVENT_TOPIC, self._on_raw_event, profile(EVENT_QOS),
                                      raw=True)
             self.get_logger().info(f'recording {APEX_TOPIC} and {EVENT_TOPIC} to '
                                    f'{self._output}')
         else:
-            self.create_subscription(JointState, EVENT_TOPIC, self._on_event, EVENT_QOS)
+            self.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
         self.get_logger().info(
             f'ready: pairs from {EVENT_TOPIC}, min_pairs={self._min_pairs}, '
             f'fit_halfwidth={self._fit_halfwidth:g} m, '
@@ -227,7 +220,7 @@ def main(args=None) -> int:
     from hop_ros.nodes.common import run_node
 
     # Ctrl-C/SIGTERM end the spin; destroy_node() then closes the bag.
-    return run_node(AnalysisNode, args, name=NODE_NAME)
+    return run_node(AnalysisNode, args, name=ANALYSIS)
 
 
 if __name__ == '__main__':

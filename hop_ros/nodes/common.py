@@ -1,4 +1,4 @@
-"""What the hop_ros nodes share: topic names, QoS, parameter declaration, stamps, and main().
+"""What the hop_ros nodes share: QoS profiles, parameter declaration, stamps, and main().
 
 Nothing here holds state; every helper takes the node it works on.
 
@@ -22,38 +22,15 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType)
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-# Topic and service names: relative, so a namespace (-r __ns:=/leg2) moves the whole loop.
-CLOCK_TOPIC = '/clock'
-STATE_TOPIC = 'hopper/state'
-APEX_TOPIC = 'hopper/apex'
-EVENT_TOPIC = 'hopper/apex_event'
-FORCE_TOPIC = 'muscle/force'
-ACTIVATION_TOPIC = 'muscle/activation'
-ACTIVATION_STAMPED_TOPIC = 'muscle/activation_stamped'
-RESET_SERVICE = 'hopper/reset'
+from hop_ros.interfaces import EXECUTORS, Qos
 
-# Frame and joint names of the contracts (msg_docs/).
-GROUND_FRAME = 'ground'
-HOPPER_JOINT = 'hopper'
-MUSCLE_JOINT = 'muscle'
-ACTIVATION_JOINT = 'activation'
-APEX_EVENT, RELEASE_EVENT = 'apex', 'release'
-
-
-def _reliable(depth: int) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-
-
-# Lockstep has at most a couple of samples of the per-step topics in flight; the depth is for
-# passive listeners (a recorder) that drain slower than the loop runs and would
-# otherwise lose samples of a KEEP_LAST history during a burst.
-STATE_QOS = _reliable(1000)
-# One answer per state: a deep queue would only hold stale answers the simulator ignores.
-COMMAND_QOS = _reliable(10)
-# Apex/release events are rare and must never be lost (the analysis pairs them).
-EVENT_QOS = _reliable(100)
+def profile(qos: Qos) -> QoSProfile:
+    """The rclpy QoSProfile of one of hop_ros.interfaces' QoS definitions."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=qos.depth,
+        reliability=ReliabilityPolicy.RELIABLE if qos.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if qos.transient_local
+                    else DurabilityPolicy.VOLATILE))
 
 
 class StartupError(Exception):
@@ -146,7 +123,6 @@ def finite(x: Any) -> bool:
 # ---------------------------------------------------------------------------------------------
 # main()
 
-EXECUTORS = ('events', 'single')
 SPIN_SLICE = 0.5  # [s]
 
 

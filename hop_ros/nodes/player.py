@@ -25,10 +25,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.reader import TopicSpec, bag_topics, read_bag
+from hop_ros.interfaces import CLOCK_TOPIC
 from hop_ros.nodes.common import descriptor, flush
 from hop_ros.nodes.recorder import import_message_type
 
-CLOCK_TOPIC = '/clock'
 # DDS discovery does not carry a writer's history depth (recorded offers say depth 0): then a
 # deep history, so a replay faster than live does not overrun a slow reliable subscriber.
 UNKNOWN_DEPTH = 1000

@@ -32,12 +32,11 @@ from rclpy.task import Future
 from hop_ros.bag import metadata as md
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
+from hop_ros.interfaces import SUITE_TOPICS
 from hop_ros.nodes.common import declare_string, descriptor
 
 QOS_HISTORIES = ('keep_all', 'keep_last')
-# The suite's topics (empty `topics` parameter = these); 'analysis/*' is a glob.
-SUITE_TOPICS = ('/clock', 'hopper/state', 'hopper/apex', 'hopper/apex_event',
-                'muscle/activation', 'muscle/force', 'analysis/*')
+
 _NS_PER_S = 1_000_000_000
 # rmw's infinite duration (sec 9223372036, nsec 854775807) as one integer of nanoseconds.
 _INFINITE_NS = md.INFINITE['sec'] * _NS_PER_S + md.INFINITE['nsec']

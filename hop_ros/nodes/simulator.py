@@ -63,14 +63,13 @@ from hop_ros.model.errors import ModelInputError
 from hop_ros.model.hopper import APEX, hold_step
 from hop_ros.model.muscle import ground_force
 from hop_ros.model.params import ARRAY_FIELDS, load_params
-from hop_ros.nodes.common import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_QOS, EVENT_QOS,
-                                  EVENT_TOPIC, FORCE_TOPIC, GROUND_FRAME, HOPPER_JOINT,
-                                  RELEASE_EVENT, RESET_SERVICE, STATE_QOS, STATE_TOPIC,
-                                  StartupError, changed_values, declare_float, declare_int,
-                                  descriptor,
-                                  declare_string, run_node, stamp_ns, time_msg)
+from hop_ros.interfaces import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_QOS, EVENT_QOS,
+                                EVENT_TOPIC, FORCE_TOPIC, GROUND_FRAME, HOPPER_JOINT, MODES,
+                                RELEASE_EVENT, RESET_SERVICE, STATE_QOS, STATE_TOPIC)
+from hop_ros.nodes.common import (StartupError, changed_values, declare_float, declare_int,
+                                  declare_string, descriptor, profile, run_node, stamp_ns,
+                                  time_msg)
 
-MODES = ('lockstep', 'realtime')
 _L0 = ARRAY_FIELDS.index('L0')  # in Params.as_array()
 MAX_BURST = 50  # realtime: most steps taken in one timer callback when catching up
 
@@ -166,12 +165,12 @@ class SimulatorNode(Node):
         self._state_msg = JointState(name=[HOPPER_JOINT], position=[0.0], velocity=[0.0],
                                      effort=[0.0])
         self._state_msg.header.frame_id = GROUND_FRAME
-        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, STATE_QOS)
-        self._state_pub = self.create_publisher(JointState, STATE_TOPIC, STATE_QOS)
-        self._apex_pub = self.create_publisher(Float64, APEX_TOPIC, EVENT_QOS)
-        self._event_pub = self.create_publisher(JointState, EVENT_TOPIC, EVENT_QOS)
+        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, profile(STATE_QOS))
+        self._state_pub = self.create_publisher(JointState, STATE_TOPIC, profile(STATE_QOS))
+        self._apex_pub = self.create_publisher(Float64, APEX_TOPIC, profile(EVENT_QOS))
+        self._event_pub = self.create_publisher(JointState, EVENT_TOPIC, profile(EVENT_QOS))
         self._force_sub = self.create_subscription(JointState, FORCE_TOPIC, self._on_force,
-                                                   COMMAND_QOS)
+                                                   profile(COMMAND_QOS))
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)

@@ -41,7 +41,8 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64MultiArray
 
-    from hop_ros.nodes.analysis import EVENT_QOS, RETURN_MAP_TOPIC
+    from hop_ros.interfaces import EVENT_QOS, RETURN_MAP_TOPIC
+    from hop_ros.nodes.common import profile
     bag = tmp_path / 'run'
     rec = spawn([sys.executable, '-m', 'hop_ros.nodes.recorder', '-o', str(bag)],
                 name='recorder', env=child_env)
@@ -94,7 +95,7 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
     executor.add_node(node)
     replayed = []
     node.create_subscription(Float64MultiArray, RETURN_MAP_TOPIC,
-                             lambda m: replayed.append(list(m.data)), EVENT_QOS)
+                             lambda m: replayed.append(list(m.data)), profile(EVENT_QOS))
     assert wait_for(lambda: node.count_publishers(RETURN_MAP_TOPIC) >= 1, 20, spin=executor)
     player = spawn([sys.executable, '-m', 'hop_ros.nodes.player', str(bag), '--topics',
                     '/hopper/apex_event', '--rate', '5', '--wait-for-subscribers', '1'],

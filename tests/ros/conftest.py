@@ -24,8 +24,9 @@ from std_msgs.msg import Float64  # noqa: E402
 
 from _suite_helpers import ramp_genes, spin_until  # noqa: E402
 from hop_ros.model.activation import Pattern, save_pattern  # noqa: E402
-from hop_ros.nodes.common import (APEX_TOPIC, EVENT_QOS, EVENT_TOPIC, FORCE_TOPIC,  # noqa: E402
-                                  COMMAND_QOS, STATE_QOS, STATE_TOPIC, stamp_ns)
+from hop_ros.interfaces import (APEX_TOPIC, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC,  # noqa: E402
+                                FORCE_TOPIC, STATE_QOS, STATE_TOPIC)
+from hop_ros.nodes.common import profile, stamp_ns  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 WAIT = 30.0   # [s] upper bound of any wait; a test that needs it has failed anyway
@@ -71,11 +72,11 @@ class Observer(Node):
         self.states: list[tuple[int, float, float, float]] = []
         self.forces: list[tuple[int, float, float]] = []
         self.create_subscription(Float64, APEX_TOPIC, lambda m: self.apexes.append(m.data),
-                                 EVENT_QOS)
-        self.create_subscription(JointState, EVENT_TOPIC, self._on_event, EVENT_QOS)
-        self.create_subscription(JointState, FORCE_TOPIC, self._on_force, COMMAND_QOS)
+                                 profile(EVENT_QOS))
+        self.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
+        self.create_subscription(JointState, FORCE_TOPIC, self._on_force, profile(COMMAND_QOS))
         if states:
-            self.create_subscription(JointState, STATE_TOPIC, self._on_state, STATE_QOS)
+            self.create_subscription(JointState, STATE_TOPIC, self._on_state, profile(STATE_QOS))
 
     def _on_event(self, msg):
         self.events.append((msg.name[0], msg.position[0], stamp_ns(msg.header.stamp)))

@@ -21,8 +21,10 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
 
 from _suite_helpers import child_env, spin_until  # noqa: E402
-from hop_ros.nodes.analysis import (APEX_TOPIC, EVENT_QOS, EVENT_TOPIC, PAIRS_TOPIC,  # noqa: E402
-                                    RETURN_MAP_FIELDS, RETURN_MAP_TOPIC, AnalysisNode)
+from hop_ros.interfaces import (APEX_TOPIC, EVENT_QOS, EVENT_TOPIC, PAIRS_TOPIC,  # noqa: E402
+                                RETURN_MAP_FIELDS, RETURN_MAP_TOPIC)
+from hop_ros.nodes.analysis import AnalysisNode  # noqa: E402
+from hop_ros.nodes.common import profile  # noqa: E402
 
 YFIX, SLOPE = 1.08, -0.4
 FIRST_MAP = 10  # the pair (1-based) from which event_script() yields an estimate (min_pairs 3)
@@ -62,14 +64,14 @@ class Observer:
 
     def __init__(self, context, name='observer'):
         self.node = rclpy.create_node(name, context=context)
-        self.events = self.node.create_publisher(JointState, EVENT_TOPIC, EVENT_QOS)
-        self.apex = self.node.create_publisher(Float64, APEX_TOPIC, EVENT_QOS)
+        self.events = self.node.create_publisher(JointState, EVENT_TOPIC, profile(EVENT_QOS))
+        self.apex = self.node.create_publisher(Float64, APEX_TOPIC, profile(EVENT_QOS))
         self.pairs: list[list[float]] = []
         self.maps: list[list[float]] = []
         self.node.create_subscription(Float64MultiArray, PAIRS_TOPIC,
-                                      lambda m: self.pairs.append(list(m.data)), EVENT_QOS)
+                                      lambda m: self.pairs.append(list(m.data)), profile(EVENT_QOS))
         self.node.create_subscription(Float64MultiArray, RETURN_MAP_TOPIC,
-                                      lambda m: self.maps.append(list(m.data)), EVENT_QOS)
+                                      lambda m: self.maps.append(list(m.data)), profile(EVENT_QOS))
 
     def matched(self, with_apex=False) -> bool:
         ok = (self.events.get_subscription_count() >= 1
@@ -206,6 +208,9 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
     assert EVENT_TOPIC in meta and APEX_TOPIC in meta
 
     # Replay: the recorded bytes, published to a fresh analysis node, give the same estimate.
+    # The first observer goes first: its event publisher is durable and would replay its own
+    # history into the new analysis node too.
+    obs.node.destroy_node()
     replayed = AnalysisNode(context=ros_context, parameter_overrides=[
         Parameter('min_pairs', value=3), Parameter('fit_halfwidth', value=0.03)])
     obs2 = Observer(ros_context, name='observer2')
@@ -218,8 +223,8 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
             if topic == EVENT_TOPIC:
                 obs2.events.publish(data)
             executor2.spin_once(timeout_sec=0.0)
-        assert spin_until(executor2, lambda: len(obs2.maps) >= len(want) - FIRST_MAP + 1, WAIT)
-        spin_until(executor2, lambda: False, 0.3)
+        assert spin_until(executor2, lambda: len(obs2.pairs) >= len(want)
+                          and len(obs2.maps) >= len(want) - FIRST_MAP + 1, WAIT)
         assert obs2.pairs == obs.pairs
         assert obs2.maps[-1] == live_map
         assert all(math.isfinite(v) for v in live_map)

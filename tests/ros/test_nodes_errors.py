@@ -17,8 +17,9 @@ from std_msgs.msg import Float64  # noqa: E402
 
 from hop_ros.model.muscle import MuscleLaw  # noqa: E402
 from hop_ros.nodes.actuator import ActuatorNode  # noqa: E402
-from hop_ros.nodes.common import (ACTIVATION_TOPIC, COMMAND_QOS, STATE_QOS,  # noqa: E402
-                                  STATE_TOPIC, time_msg)
+from hop_ros.interfaces import (ACTIVATION_TOPIC, COMMAND_QOS, FORCE_TOPIC,  # noqa: E402
+                                STATE_QOS, STATE_TOPIC)
+from hop_ros.nodes.common import profile, time_msg  # noqa: E402
 from hop_ros.nodes.simulator import SimulatorNode  # noqa: E402
 
 
@@ -52,10 +53,10 @@ class Prober:
         self.node = rclpy.create_node('prober', context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
-        self.state_pub = self.node.create_publisher(JointState, STATE_TOPIC, STATE_QOS)
-        self.act_pub = self.node.create_publisher(Float64, ACTIVATION_TOPIC, COMMAND_QOS)
+        self.state_pub = self.node.create_publisher(JointState, STATE_TOPIC, profile(STATE_QOS))
+        self.act_pub = self.node.create_publisher(Float64, ACTIVATION_TOPIC, profile(COMMAND_QOS))
         self.answers = {}
-        self.node.create_subscription(JointState, 'muscle/force', self._on_force, COMMAND_QOS)
+        self.node.create_subscription(JointState, FORCE_TOPIC, self._on_force, profile(COMMAND_QOS))
         self.k = 0
 
     def _on_force(self, msg):
@@ -66,7 +67,7 @@ class Prober:
         ok = self.tools.spin_until(self.executor, lambda: (
             self.state_pub.get_subscription_count() >= 1
             and self.act_pub.get_subscription_count() >= 1
-            and self.node.count_publishers('muscle/force') >= 1))
+            and self.node.count_publishers(FORCE_TOPIC) >= 1))
         assert ok, 'actuator did not appear'
 
     def activation(self, a: float):

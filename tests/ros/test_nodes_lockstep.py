@@ -19,7 +19,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 from hop_ros.model.batch import sampled_hops, simulate_cycles  # noqa: E402
 from hop_ros.nodes.activation_pattern import ActivationPatternNode  # noqa: E402
 from hop_ros.nodes.actuator import ActuatorNode  # noqa: E402
-from hop_ros.nodes.common import RESET_SERVICE  # noqa: E402
+from hop_ros.interfaces import RESET_SERVICE  # noqa: E402
 from hop_ros.nodes.simulator import SimulatorNode  # noqa: E402
 
 TS = 1e-3

@@ -1,0 +1,101 @@
+"""The ROS vocabulary of hop_ros, defined once: names, QoS, event kinds, field layouts, choices.
+
+Plain data with no ROS import, so the suite runner, the bag tools and the tests use the same
+definitions as the nodes. :func:`hop_ros.nodes.common.profile` turns a :class:`Qos` into an
+rclpy QoSProfile and :func:`hop_ros.bag.metadata.qos_dict` into rosbag2's metadata form. What
+each topic carries, and why its QoS is what it is, is in ``msg_docs/``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# --- node names ---------------------------------------------------------------------------------
+SIMULATOR = 'simulator'
+ACTUATOR = 'actuator'
+ACTIVATION_PATTERN = 'activation_pattern'
+ANALYSIS = 'analysis'
+RECORDER = 'recorder'
+PLAYER = 'player'
+# The hopping loop: what `hop-ros suite` starts.
+LOOP_NODES = (SIMULATOR, ACTUATOR, ACTIVATION_PATTERN, ANALYSIS)
+SUITE_RUNNER = 'hop_suite'
+
+# --- topics and services ------------------------------------------------------------------------
+# Relative names, so a namespace (-r __ns:=/leg2) moves a whole loop; /clock is ROS-wide.
+CLOCK_TOPIC = '/clock'
+STATE_TOPIC = 'hopper/state'
+RUN_INFO_TOPIC = 'hopper/run_info'
+APEX_TOPIC = 'hopper/apex'
+EVENT_TOPIC = 'hopper/apex_event'
+FORCE_TOPIC = 'muscle/force'
+ACTIVATION_TOPIC = 'muscle/activation'
+ACTIVATION_STAMPED_TOPIC = 'muscle/activation_stamped'
+PAIRS_TOPIC = 'analysis/pairs'
+RETURN_MAP_TOPIC = 'analysis/return_map'
+DIAGNOSTICS_TOPIC = '/diagnostics'
+RESET_SERVICE = 'hopper/reset'
+
+# Message type of every topic above (rosbag2's "pkg/msg/Name" form).
+TOPIC_TYPES = {
+    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+    STATE_TOPIC: 'sensor_msgs/msg/JointState',
+    RUN_INFO_TOPIC: 'std_msgs/msg/String',
+    APEX_TOPIC: 'std_msgs/msg/Float64',
+    EVENT_TOPIC: 'sensor_msgs/msg/JointState',
+    FORCE_TOPIC: 'sensor_msgs/msg/JointState',
+    ACTIVATION_TOPIC: 'std_msgs/msg/Float64',
+    ACTIVATION_STAMPED_TOPIC: 'sensor_msgs/msg/JointState',
+    PAIRS_TOPIC: 'std_msgs/msg/Float64MultiArray',
+    RETURN_MAP_TOPIC: 'std_msgs/msg/Float64MultiArray',
+    DIAGNOSTICS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+}
+RESET_SERVICE_TYPE = 'std_srvs/srv/Trigger'
+
+# --- frames, joints, event kinds, field layouts -------------------------------------------------
+GROUND_FRAME = 'ground'
+HOPPER_JOINT = 'hopper'
+MUSCLE_JOINT = 'muscle'
+ACTIVATION_JOINT = 'activation'
+APEX_EVENT = 'apex'
+RELEASE_EVENT = 'release'
+EVENT_KINDS = (APEX_EVENT, RELEASE_EVENT)
+PAIR_FIELDS = ('y_n', 'y_next')
+RETURN_MAP_FIELDS = ('n', 'S', 'yfix', 'S_stderr', 'r2', 'spread')
+
+
+# --- QoS ----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Qos:
+    """A QoS profile as plain data: history depth, reliability, durability."""
+
+    depth: int
+    reliable: bool = True
+    transient_local: bool = False
+
+
+# The per-step topics are volatile: a passive listener that joins late has no use for old
+# states. The depth is for listeners that drain slower than a burst of the loop (a recorder).
+STATE_QOS = Qos(depth=1000)
+# One answer per state: a deep queue would only hold stale answers the simulator ignores.
+COMMAND_QOS = Qos(depth=10)
+# Events (apex, release, pairs, return map) are rare and each one matters: durable, and deep
+# enough to hold a whole run's, so a subscriber that joins late (a recorder, a viewer, the
+# suite's own observer) still receives every event since the start. A run of the suite is
+# limited to MAX_RUN_HOPS apexes, i.e. fewer events than this.
+EVENT_DEPTH = 10_000
+EVENT_QOS = Qos(depth=EVENT_DEPTH, transient_local=True)
+MAX_RUN_HOPS = 5_000
+# The run's description: one durable sample, the latest.
+RUN_INFO_QOS = Qos(depth=1, transient_local=True)
+DIAGNOSTICS_QOS = Qos(depth=10)
+
+# The topics the suite publishes (the recorder's default selection); 'analysis/*' is a glob.
+SUITE_TOPICS = (CLOCK_TOPIC, STATE_TOPIC, RUN_INFO_TOPIC, APEX_TOPIC, EVENT_TOPIC,
+                ACTIVATION_TOPIC, FORCE_TOPIC, DIAGNOSTICS_TOPIC, 'analysis/*')
+
+# --- choices (the muscle laws are the model's: hop_ros.model.muscle.LAWS) ---------------------------
+MODES = ('lockstep', 'realtime')
+EXECUTORS = ('events', 'single')
+COMPRESSIONS = ('none', 'zstd', 'lz4')
