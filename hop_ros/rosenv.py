@@ -72,28 +72,88 @@ def start(cmd: Sequence[str], env: Mapping[str, str], **popen_kwargs) -> subproc
 
 def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: float = 3.0,
          kill_timeout: float = 3.0) -> int | None:
-    """Stop ``proc`` with SIGINT, escalating to SIGTERM then SIGKILL only if it does not exit.
+    """Stop ``proc`` and its process group with SIGINT, escalating to SIGTERM then SIGKILL.
 
-    Returns the exit code (None if even SIGKILL did not reap it within kill_timeout). Leftover
-    Fast DDS shared-memory files of a process that had to be killed are removed.
+    ``proc`` must lead its own group (:func:`start` does that). The whole group is signalled, as
+    Ctrl-C in a terminal does: a wrapper such as ``ros2 run`` forwards nothing and waits for the
+    node it started, which must get the signal itself. Returns ``proc``'s exit code (None if even
+    SIGKILL did not reap it within kill_timeout). Leftover Fast DDS shared-memory files of a
+    process that had to be killed are removed.
     """
-    if proc.poll() is not None:
-        return proc.returncode
     escalated = False
     for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
                          (signal.SIGKILL, kill_timeout)):
-        try:
-            proc.send_signal(sig)
-        except ProcessLookupError:
+        if not _signal_group(proc, sig):
             break
         try:
             proc.wait(timeout)
-            break
+            # The leader is gone; a member that ignored the signal must not outlive it.
+            if _group_alive(proc.pid):
+                _wait_group(proc.pid, timeout)
+            if not _group_alive(proc.pid):
+                break
         except subprocess.TimeoutExpired:
-            escalated = True
+            pass
+        escalated = True
     if escalated:
         clean_shm(proc.pid)
     return proc.poll()
+
+
+def _signal_group(proc: subprocess.Popen, sig: int) -> bool:
+    """Send ``sig`` to ``proc``'s process group; False if nothing of it is left."""
+    try:
+        os.killpg(proc.pid, sig)
+        return True
+    except ProcessLookupError:
+        return proc.poll() is None and _send(proc, sig)
+    except PermissionError:
+        return _send(proc, sig)
+
+
+def _send(proc: subprocess.Popen, sig: int) -> bool:
+    try:
+        proc.send_signal(sig)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except (ProcessLookupError, PermissionError):
+        return False
+    # Members that already exited but are not reaped yet (zombies) do not count.
+    return any(_state(pid) not in ('Z', 'X', None) for pid in group_members(pgid))
+
+
+def _wait_group(pgid: int, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while _group_alive(pgid) and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
+def group_members(pgid: int) -> list[int]:
+    """PIDs of the live processes in process group ``pgid`` (from /proc)."""
+    members = []
+    for stat in glob.glob('/proc/[0-9]*/stat'):
+        try:
+            with open(stat, encoding='utf-8', errors='replace') as fh:
+                fields = fh.read().rsplit(')', 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if len(fields) > 2 and fields[2] == str(pgid):
+            members.append(int(stat.split('/')[2]))
+    return members
+
+
+def _state(pid: int) -> str | None:
+    try:
+        with open(f'/proc/{pid}/stat', encoding='utf-8', errors='replace') as fh:
+            return fh.read().rsplit(')', 1)[1].split()[0]
+    except (OSError, IndexError):
+        return None
 
 
 def clean_shm(pid: int | None = None, min_age: float = 2.0) -> int:

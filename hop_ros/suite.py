@@ -701,21 +701,10 @@ def offline_reference(cfg: SuiteConfig) -> dict[str, Any]:
     return out
 
 
-def _json_safe(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
-
-
 def write_summary(path: Path, summary: dict[str, Any]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + '.tmp')
-    tmp.write_text(json.dumps(_json_safe(summary), indent=1) + '\n', encoding='utf-8')
-    os.replace(tmp, path)
+    from hop_ros.files import write_json
+
+    write_json(path, summary)
 
 
 def _print_summary(summary: dict[str, Any]) -> None:

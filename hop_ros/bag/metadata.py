@@ -14,6 +14,7 @@ from typing import Any
 import yaml
 
 from hop_ros.bag.errors import BagError
+from hop_ros.files import atomic_write_text
 
 METADATA_FILE = 'metadata.yaml'
 VERSION = 9
@@ -135,14 +136,9 @@ def to_dict(meta: BagMetadata) -> dict[str, Any]:
 
 
 def write_metadata(bag_dir: str | os.PathLike, meta: BagMetadata) -> Path:
-    path = Path(bag_dir) / METADATA_FILE
-    tmp = path.with_name(path.name + '.tmp')
-    with open(tmp, 'w', encoding='utf-8') as fh:
-        yaml.safe_dump(to_dict(meta), fh, sort_keys=False, default_flow_style=False)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    return path
+    return atomic_write_text(Path(bag_dir) / METADATA_FILE,
+                             yaml.safe_dump(to_dict(meta), sort_keys=False,
+                                            default_flow_style=False))
 
 
 def read_metadata(bag_dir: str | os.PathLike) -> BagMetadata:

@@ -131,19 +131,14 @@ def load_pattern(path: str | Path) -> Pattern:
 
 def save_pattern(pattern: Pattern, path: str | Path) -> Path:
     """Write a pattern file atomically (a crash never leaves half a file)."""
-    import os
-
     import yaml
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + '.tmp')
+    from hop_ros.files import atomic_write_text
+
     header = (f'# Activation pattern for M[{pattern.fl},{pattern.fv}]: genes on a '
               f'{pattern.grid_step * 1000:g} ms grid from the apex, linearly interpolated.\n')
-    tmp.write_text(header + yaml.safe_dump(pattern.to_dict(), sort_keys=False,
-                                           default_flow_style=None), encoding='utf-8')
-    os.replace(tmp, path)
-    return path
+    return atomic_write_text(path, header + yaml.safe_dump(pattern.to_dict(), sort_keys=False,
+                                                           default_flow_style=None))
 
 
 def constant_pattern(fl: str, fv: str, level: float = 1.0, n_genes: int = N_GENES,

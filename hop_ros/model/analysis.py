@@ -14,6 +14,7 @@ from scipy.optimize import brentq
 
 from hop_ros.model.activation import GRID_STEP
 from hop_ros.model.batch import simulate_cycles, trajectory
+from hop_ros.files import json_safe
 from hop_ros.model.params import Params
 
 RETURN_MAP_RANGE = (1.01, 1.20)   # release heights the paper maps [m]
@@ -244,13 +245,7 @@ class PatternAnalysis:
         d['fixed_points'] = [p.to_dict() for p in self.fixed_points]
         d['converges_from'] = self.converges_from
         d['return_map'] = self.return_map
-        return {k: _json_float(v) for k, v in d.items()}
-
-
-def _json_float(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+        return json_safe(d)
 
 
 def analyze_pattern(fl: str, fv: str, genes, release_height: float,
@@ -306,5 +301,5 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
         converges_from={'heights': [float(y) for y in y0s],
                         'converged': [bool(c) for c in to_stable],
                         'all': bool(all(to_stable)),
-                        'limits': [_json_float(float(y)) for y in finals]},
-        return_map={'y0': [float(y) for y in y0s], 'y1': [_json_float(float(y)) for y in y1s]})
+                        'limits': json_safe([float(y) for y in finals])},
+        return_map={'y0': [float(y) for y in y0s], 'y1': json_safe([float(y) for y in y1s])})
