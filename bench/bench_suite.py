@@ -2,7 +2,7 @@
 
 Runs ``python -m hop_ros.suite`` (M[hill,hill], committed pattern, perturbations on, no bag)
 alternately multi-process and composed, ``--repeats`` times each, and prints the real-time factor
-(sim time / wall time of the stepping, from the apex-event stamps) of every run, the medians and
+(sim time / wall time of the stepping, from the simulator's own report) of every run, the medians and
 their ratio. Goals: >= 2x real time multi-process, >= 8x composed.
 
     .venv/bin/python bench/bench_suite.py [--hops 40] [--repeats 2] [--executor events]
@@ -13,43 +13,22 @@ Each run is bounded (--timeout) and uses its own ROS domain; a whole bench takes
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from hop_ros import rosenv  # noqa: E402
+from _runs import run_suite  # noqa: E402
 
 GOALS = {'multi-process': 2.0, 'composed': 8.0}
 
 
 def run_once(composed: bool, hops: int, executor: str, timeout: float, workdir: Path) -> dict:
-    summary = workdir / f'summary_{"c" if composed else "m"}_{time.monotonic_ns()}.json'
-    cmd = [sys.executable, '-m', 'hop_ros.suite', '--hops', str(hops), '--executor', executor,
-           '--summary-json', str(summary), '--timeout', str(timeout), '-q',
-           '--log-dir', str(workdir / 'logs')]
-    if composed:
-        cmd.append('--composed')
-    env = rosenv.ros_env(rosenv.pick_domain_id(), override=True)
-    env['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [p for p in env.get('PYTHONPATH', '')
-                                                       .split(os.pathsep) if p])
-    proc = rosenv.start(cmd, env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    try:
-        _, err = proc.communicate(timeout=timeout + 30)
-    except subprocess.TimeoutExpired:
-        rosenv.stop(proc)
-        return {'status': 'bench timeout', 'real_time_factor': None}
-    if not summary.exists():
-        return {'status': f'exit {proc.returncode}: {err.decode(errors="replace")[-300:]}',
-                'real_time_factor': None}
-    return json.loads(summary.read_text())
+    return run_suite(['--hops', str(hops), '--executor', executor]
+                     + (['--composed'] if composed else []), workdir, timeout)
 
 
 def main(argv=None) -> int:
@@ -73,9 +52,10 @@ def main(argv=None) -> int:
                 rtf = s.get('real_time_factor')
                 if rtf:
                     results[mode].append(rtf)
+                stepping = (s.get('sim_time') or 0) / rtf if rtf else 0.0
                 print(f'  run {i + 1} {mode:13s}: real-time factor '
                       f'{rtf if rtf is None else round(rtf, 2)}  (sim '
-                      f'{s.get("sim_time") or 0:.1f} s in {s.get("stepping_wall_time") or 0:.1f}'
+                      f'{s.get("sim_time") or 0:.1f} s in {stepping:.1f}'
                       f' s of stepping, {s.get("wall_time") or 0:.1f} s total; '
                       f'{s.get("status")})', flush=True)
     medians = {m: statistics.median(v) if v else float('nan') for m, v in results.items()}

@@ -35,6 +35,9 @@ PAIRS_TOPIC = 'analysis/pairs'
 RETURN_MAP_TOPIC = 'analysis/return_map'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 RESET_SERVICE = 'hopper/reset'
+# ros2_control's shape: forward_command_controller's input, joint_state_broadcaster's output.
+CONTROLLER_COMMAND_TOPIC = 'effort_controller/commands'
+JOINT_STATES_TOPIC = '/joint_states'
 
 # Message type of every topic above (rosbag2's "pkg/msg/Name" form).
 TOPIC_TYPES = {
@@ -49,6 +52,8 @@ TOPIC_TYPES = {
     PAIRS_TOPIC: 'std_msgs/msg/Float64MultiArray',
     RETURN_MAP_TOPIC: 'std_msgs/msg/Float64MultiArray',
     DIAGNOSTICS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+    CONTROLLER_COMMAND_TOPIC: 'std_msgs/msg/Float64MultiArray',
+    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
 }
 RESET_SERVICE_TYPE = 'std_srvs/srv/Trigger'
 
@@ -80,6 +85,9 @@ class Qos:
 STATE_QOS = Qos(depth=1000)
 # One answer per state: a deep queue would only hold stale answers the simulator ignores.
 COMMAND_QOS = Qos(depth=10)
+# The activation for the coming steps: durable, so an actuator whose subscription matches a
+# moment after the pattern node published still gets the value for its state.
+ACTIVATION_STAMPED_QOS = Qos(depth=16, transient_local=True)
 # Events (apex, release, pairs, return map) are rare and each one matters: durable, and deep
 # enough to hold a whole run's, so a subscriber that joins late (a recorder, a viewer, the
 # suite's own observer) still receives every event since the start. A run of the suite is
@@ -91,11 +99,25 @@ MAX_RUN_HOPS = 5_000
 RUN_INFO_QOS = Qos(depth=1, transient_local=True)
 DIAGNOSTICS_QOS = Qos(depth=10)
 
+# The QoS each topic is published with (what msg_docs/ states; a test checks it does).
+TOPIC_QOS = {
+    CLOCK_TOPIC: STATE_QOS, STATE_TOPIC: STATE_QOS, FORCE_TOPIC: COMMAND_QOS,
+    ACTIVATION_TOPIC: COMMAND_QOS, ACTIVATION_STAMPED_TOPIC: ACTIVATION_STAMPED_QOS,
+    APEX_TOPIC: EVENT_QOS, EVENT_TOPIC: EVENT_QOS, RUN_INFO_TOPIC: RUN_INFO_QOS,
+    PAIRS_TOPIC: EVENT_QOS, RETURN_MAP_TOPIC: EVENT_QOS, DIAGNOSTICS_TOPIC: DIAGNOSTICS_QOS,
+    CONTROLLER_COMMAND_TOPIC: COMMAND_QOS,
+}
+
 # The topics the suite publishes (the recorder's default selection); 'analysis/*' is a glob.
 SUITE_TOPICS = (CLOCK_TOPIC, STATE_TOPIC, RUN_INFO_TOPIC, APEX_TOPIC, EVENT_TOPIC,
                 ACTIVATION_TOPIC, FORCE_TOPIC, DIAGNOSTICS_TOPIC, 'analysis/*')
 
 # --- choices (the muscle laws are the model's: hop_ros.model.muscle.LAWS) ---------------------------
 MODES = ('lockstep', 'realtime')
+# Where the actuator takes the activation of a state from: the value stamped for its step
+# (waiting for it), that value when a publisher of it exists, or the latest muscle/activation.
+ACTIVATION_SOURCES = ('stamped', 'auto', 'latest')
+# How a muscle-force command travels (hop_ros.nodes.command): ours, or ros2_control's.
+COMMAND_FORMS = ('joint_state', 'float64_multi_array')
 EXECUTORS = ('events', 'single')
 COMPRESSIONS = ('none', 'zstd', 'lz4')

@@ -22,6 +22,10 @@ import time
 from collections.abc import Mapping, Sequence
 
 FASTRTPS = 'rmw_fastrtps_cpp'
+# Set (to 1) by a runner that gives its child a pipe as standard input and holds the other end:
+# when the runner dies, even by SIGKILL, the pipe reaches end-of-file and the child stops too
+# (hop_ros.nodes.common.exit_with_parent).
+PARENT_PIPE_ENV = 'HOP_ROS_STDIN_FROM_PARENT'
 # Domain ids whose Fast DDS ports stay valid (0..232); 0 is avoided so a user's default graph is
 # never joined by accident.
 DOMAIN_RANGE = (1, 232)
@@ -80,24 +84,37 @@ def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: f
     SIGKILL did not reap it within kill_timeout). Leftover Fast DDS shared-memory files of a
     process that had to be killed are removed.
     """
-    escalated = False
+    return stop_all([proc], sigint_timeout, sigterm_timeout, kill_timeout)[0]
+
+
+def stop_all(procs: Sequence[subprocess.Popen], sigint_timeout: float = 5.0,
+             sigterm_timeout: float = 3.0, kill_timeout: float = 3.0) -> list[int | None]:
+    """:func:`stop` for several processes at once: each step signals every group that is left
+    (in the given order), then waits for all of them, so stopping N takes as long as the slowest
+    one, not the sum."""
+    left = list(procs)
+    killed: list[subprocess.Popen] = []
     for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
                          (signal.SIGKILL, kill_timeout)):
-        if not _signal_group(proc, sig):
+        left = [p for p in left if _signal_group(p, sig)]
+        if sig != signal.SIGINT:
+            killed += left
+        deadline = time.monotonic() + timeout
+        for proc in left:
+            try:
+                proc.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        # A group is done when its leader exited and no member that ignored the signal is left.
+        for proc in left:
+            if proc.poll() is not None and _group_alive(proc.pid):
+                _wait_group(proc.pid, max(0.0, deadline - time.monotonic()))
+        left = [p for p in left if p.poll() is None or _group_alive(p.pid)]
+        if not left:
             break
-        try:
-            proc.wait(timeout)
-            # The leader is gone; a member that ignored the signal must not outlive it.
-            if _group_alive(proc.pid):
-                _wait_group(proc.pid, timeout)
-            if not _group_alive(proc.pid):
-                break
-        except subprocess.TimeoutExpired:
-            pass
-        escalated = True
-    if escalated:
+    for proc in killed:
         clean_shm(proc.pid)
-    return proc.poll()
+    return [p.poll() for p in procs]
 
 
 def _signal_group(proc: subprocess.Popen, sig: int) -> bool:

@@ -210,6 +210,12 @@ def _first_positive_root(a2, b, c):
 
 
 @njit(cache=True, nogil=True)
+def on_ground(y, v, L0):
+    """The contact rule: the leg touches the ground below L0, or at L0 unless moving up."""
+    return y < L0 or (y == L0 and v <= 0.0)
+
+
+@njit(cache=True, nogil=True)
 def hold_step(y, v, F, dt, p, ev):
     """Advance (y, v) by dt with the muscle force F held; exact, with events.
 
@@ -223,7 +229,7 @@ def hold_step(y, v, F, dt, p, ev):
     n = 0
     while dt - t > 0.0:
         rem = dt - t
-        if y < L0 or (y == L0 and v <= 0.0):
+        if on_ground(y, v, L0):
             tau = _first_positive_root(0.5 * a_st, v, y - L0)
             if tau <= rem and n < ev.shape[0]:
                 v = v + a_st * tau

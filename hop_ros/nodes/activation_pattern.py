@@ -4,7 +4,7 @@ A(t) = :func:`hop_ros.model.activation.activation_at` (genes, grid_step, t - t_a
 simulation time of a step (from the ``hopper/state`` stamps, never the wall clock) and t_apex the
 exact time of the latest apex or release. Each step's value is published, stamped with the
 simulation time of the step it is meant for, on ``muscle/activation_stamped`` (JointState,
-position [A]) -- what the actuator's ``activation_sync`` pairs with the state of that step -- and
+position [A]) -- what the actuator's ``activation_source`` pairs with the state of that step -- and
 on ``muscle/activation`` (std_msgs/Float64) whenever it changes (a level signal).
 
 Staying off the lockstep critical path: the value for step k+1 is published as soon as
@@ -36,18 +36,18 @@ from std_msgs.msg import Float64
 
 from hop_ros.model.activation import Pattern, activation_at, load_pattern
 from hop_ros.model.errors import ModelInputError
-from hop_ros.model.hopper import APEX, hold_step
+from hop_ros.model.hopper import APEX, hold_step, on_ground
 from hop_ros.model.muscle import LAWS
-from hop_ros.model.params import ARRAY_FIELDS, load_params
-from hop_ros.interfaces import (ACTIVATION_JOINT, ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
+from hop_ros.interfaces import (ACTIVATION_JOINT, ACTIVATION_STAMPED_QOS,
+                                ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
                                 APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC, HOPPER_JOINT,
                                 RELEASE_EVENT, STATE_QOS, STATE_TOPIC)
 from hop_ros.nodes.common import (StartupError, changed_values, choice_error, declare_string,
                                   profile, stamp_ns)
+from hop_ros.nodes.model_params import declare_model_params
 from hop_ros.paths import pattern_path
 
 KEEP = 16           # published values remembered (steps)
-_L0 = ARRAY_FIELDS.index('L0')   # in Params.as_array()
 KEEP_EVENTS = 8     # apex/release times remembered
 MATCH_NS = 2        # an announced apex within this of a predicted one is the same apex [ns]
 
@@ -65,13 +65,11 @@ class ActivationPatternNode(Node):
         path = declare_string(self, 'pattern_file', '',
                               'Pattern YAML to replay; empty = the committed GA-optimal pattern '
                               'config/patterns/<fl_model>_<fv_model>.yaml.')
-        params_file = declare_string(
-            self, 'params_file', '',
-            "Model parameter YAML, the simulator's (for the apex prediction); empty = the "
-            "package's config/params.yaml.", read_only=True)
+        # The simulator's physics, for the apex prediction (the same params_file and values).
+        params = declare_model_params(self, read_only=True)
+        self._p, self._L0 = params.as_array(), params.L0
         try:
             self._pattern = self._load(path, self._fl, self._fv)
-            self._p = load_params(params_file or None).as_array()
         except ModelInputError as exc:
             raise StartupError(str(exc)) from None
         self._genes = self._pattern.genes
@@ -91,7 +89,7 @@ class ActivationPatternNode(Node):
         self._stamped_msg = JointState(name=[ACTIVATION_JOINT], position=[0.0])
         self._pub = self.create_publisher(Float64, ACTIVATION_TOPIC, profile(COMMAND_QOS))
         self._stamped_pub = self.create_publisher(JointState, ACTIVATION_STAMPED_TOPIC,
-                                                  profile(COMMAND_QOS))
+                                                  profile(ACTIVATION_STAMPED_QOS))
         self.create_subscription(JointState, STATE_TOPIC, self._on_state, profile(STATE_QOS))
         self.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -195,7 +193,7 @@ class ActivationPatternNode(Node):
     def _look_ahead(self, ns: int, y: float, v: float) -> None:
         """From state k, publish the activation for step k+1 (before the simulator needs it)."""
         nxt = ns + self._ts_ns
-        if y > self._p[_L0] or (y == self._p[_L0] and v > 0.0):
+        if not on_ground(y, v, self._L0):
             # In flight the step up to its apex does not depend on the force: hold_step with
             # any force yields the simulator's apex time bit for bit. (An apex after a take-off
             # inside the same step would need a hop under g*Ts^2/2 high; the announced event

@@ -21,22 +21,18 @@ from __future__ import annotations
 import math
 import sys
 
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from hop_ros.model.analysis import fit_return_map
-from hop_ros.interfaces import (ANALYSIS, APEX_EVENT, APEX_TOPIC, COMPRESSIONS, EVENT_QOS,
-                                EVENT_TOPIC, PAIRS_TOPIC, RELEASE_EVENT, RETURN_MAP_FIELDS,
-                                RETURN_MAP_TOPIC, TOPIC_TYPES)
+from hop_ros.model.apex_pairs import ApexPairs, windowed_fit
+from hop_ros.interfaces import (ANALYSIS, APEX_TOPIC, COMPRESSIONS, EVENT_KINDS, EVENT_QOS,
+                                EVENT_TOPIC, PAIRS_TOPIC, RETURN_MAP_FIELDS, RETURN_MAP_TOPIC,
+                                TOPIC_TYPES)
 from hop_ros.nodes.common import declare_float, declare_int, declare_string, profile, stamp_ns
 
-# A fit over nearly collinear pairs needs a few iterations of "refit inside the window around
-# the current fixed point" to settle; three is plenty in practice (the window moves by << width).
-WINDOW_ITERATIONS = 3
 BAG_POLL_PERIOD = 0.5  # [s] wall time; only bounds how long a written apex waits in a chunk
 
 
@@ -62,13 +58,7 @@ class AnalysisNode(Node):
             'locally linear, and S is its slope at the fixed point (0 = use every pair).')
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        # Pair state: the previous event of the current chain (height, is_release), or None
-        # before the first release/apex has been seen.
-        self._previous: tuple[float, bool] | None = None
-        self._y_n: list[float] = []
-        self._y_next: list[float] = []
-        self._perturbed: list[bool] = []
-        self._last_stamp_ns: int | None = None
+        self._pairs = ApexPairs()
         self._estimate = None
         self._ignored = 0
 
@@ -131,11 +121,11 @@ class AnalysisNode(Node):
         self._record(EVENT_TOPIC, data)
         self._on_event(deserialize_message(bytes(data), JointState))
 
-    # --- pairs and fit ----------------------------------------------------------------------
+    # --- pairs and fit ---------------------------------------------------------------------
     def _on_event(self, msg: JointState) -> None:
         kind = msg.name[0] if len(msg.name) else ''
         height = float(msg.position[0]) if len(msg.position) else math.nan
-        if kind not in (APEX_EVENT, RELEASE_EVENT) or not math.isfinite(height):
+        if kind not in EVENT_KINDS or not math.isfinite(height):
             self._ignored += 1
             self.get_logger().warning(
                 f"ignored apex event name={list(msg.name)!r} position={list(msg.position)!r}: "
@@ -143,24 +133,12 @@ class AnalysisNode(Node):
                 throttle_duration_sec=5.0)
             return
         ns = stamp_ns(msg.header.stamp)
-        if self._last_stamp_ns is not None and ns < self._last_stamp_ns:
-            # A sim clock that ran backwards means a new simulation: never pair across it.
+        if self._pairs.last_stamp_ns is not None and ns < self._pairs.last_stamp_ns:
             self.get_logger().warning('apex event stamp went backwards: starting a new chain')
-            self._previous = None
-        self._last_stamp_ns = ns
-        if kind == RELEASE_EVENT:
-            self._previous = (height, True)
+        pair = self._pairs.add(kind, height, ns)
+        if pair is None:
             return
-        if self._previous is not None:
-            y_n, from_release = self._previous
-            self._add_pair(y_n, height, from_release)
-        self._previous = (height, False)
-
-    def _add_pair(self, y_n: float, y_next: float, perturbed: bool) -> None:
-        self._y_n.append(y_n)
-        self._y_next.append(y_next)
-        self._perturbed.append(perturbed)
-        self._pairs_pub.publish(Float64MultiArray(data=[y_n, y_next]))
+        self._pairs_pub.publish(Float64MultiArray(data=[pair[0], pair[1]]))
         estimate = self.estimate()
         if estimate is not None:
             self._estimate = estimate
@@ -169,27 +147,11 @@ class AnalysisNode(Node):
 
     def estimate(self):
         """The current fit, or None while fewer than min_pairs perturbed pairs are in window."""
-        x = np.asarray(self._y_n)
-        y = np.asarray(self._y_next)
-        perturbed = np.asarray(self._perturbed, dtype=bool)
-        if int(perturbed.sum()) < self._min_pairs:
-            return None
-        est = fit_return_map(x, y)
-        if self._fit_halfwidth > 0.0:
-            for _ in range(WINDOW_ITERATIONS):
-                if not math.isfinite(est.yfix):
-                    return None
-                inside = np.abs(x - est.yfix) <= self._fit_halfwidth
-                if int((inside & perturbed).sum()) < self._min_pairs or inside.sum() < 3:
-                    return None
-                est = fit_return_map(x[inside], y[inside])
-        if not (math.isfinite(est.S) and math.isfinite(est.yfix)):
-            return None
-        return est
+        return windowed_fit(self._pairs, self._min_pairs, self._fit_halfwidth)
 
     @property
     def pairs(self) -> list[tuple[float, float]]:
-        return list(zip(self._y_n, self._y_next))
+        return list(zip(self._pairs.y_n, self._pairs.y_next))
 
     def destroy_node(self) -> None:
         # Close the bag first: a bag is only complete (summary, metadata.yaml) once closed.

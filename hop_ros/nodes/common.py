@@ -190,44 +190,62 @@ def user_errors() -> tuple[type[BaseException], ...]:
 def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
              name: str = 'node', options: Callable[[Sequence[str]], tuple[dict, str]]
              = executor_option) -> int:
-    """Init rclpy with ``args`` (sys.argv by default), build the node, spin, return the status.
+    """One node's main(): ``run_nodes([factory], ...)``."""
+    return run_nodes([factory], args, name, options)
 
-    ``options`` turns the non-ROS arguments into keyword arguments for ``factory`` and the
-    executor kind (default: only ``--executor events|single``). A node with a ``done`` future
-    (the simulator) ends the spin when it completes; a node with ``finish_run(executor)`` gets
-    that call after the spin (the recorder drains what DDS already delivered).
-    Status: 0 after Ctrl-C/SIGTERM or a finished run, 2 for a user error (one log line naming
-    the value), as every hop_ros command; else the node's ``exit_status`` if it has one.
+
+def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | None = None,
+              name: str = 'node', options: Callable[[Sequence[str]], tuple[dict, str]]
+              = executor_option, end_when_done: bool = True) -> int:
+    """Init rclpy with ``args`` (sys.argv by default), build the nodes, spin them, return a status.
+
+    ``options`` turns the non-ROS arguments into keyword arguments for every factory and the
+    executor kind (default: only ``--executor events|single``). A node's ``done`` future (the
+    simulator's) ends the spin when it completes -- with ``end_when_done`` false (nodes composed
+    in one process, which must outlive the run's last events) only if it ended in failure. A
+    node with ``finish_run(executor)`` gets that call after the spin (the recorder drains what
+    DDS already delivered). Status: 0 after Ctrl-C/SIGTERM or a finished run, 2 for a user
+    error (one log line naming the value), as every hop_ros command; else the first non-zero
+    ``exit_status`` of a node.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
+    from rclpy.task import Future
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if args is None else args)
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - a malformed --ros-args line is a user error
-        print(f'[{name}] cannot start: {_one_line(exc)}', file=sys.stderr)
+        print(f'[{name}] cannot start: {one_line(exc)}', file=sys.stderr)
         return 2
-    node = None
+    exit_with_parent()
+    nodes: list[Any] = []
     status = 0
     try:
         kwargs, executor_kind = options(remove_ros_args(argv)[1:])
-        node = factory(**kwargs)
         executor = make_executor(executor_kind)
-        executor.add_node(node)
-        done = getattr(node, 'done', None)
-        spin_until_stopped(executor, done)
-        if done is not None and done.done():
+        ended = Future()
+        for factory in factories:
+            node = factory(**kwargs)
+            nodes.append(node)
+            executor.add_node(node)
+            done = getattr(node, 'done', None)
+            if done is not None:
+                done.add_done_callback(lambda _f, n=node: _on_done(n, ended, end_when_done))
+        spin_until_stopped(executor, ended)
+        if ended.done():
             # The run ended by itself: let the last events reach every reader before the
             # process (and with it the reliable writers' resend buffers) goes away.
-            flush(node)
-        finish = getattr(node, 'finish_run', None)
-        if finish is not None:
-            finish(executor)
+            for node in nodes:
+                flush(node)
+        for node in nodes:
+            finish = getattr(node, 'finish_run', None)
+            if finish is not None:
+                finish(executor)
     except user_errors() as exc:
-        _log_error(node, name, _one_line(exc))
+        _log_error(name, one_line(exc))
         status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -236,12 +254,49 @@ def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
         # teardown half-way: that aborts inside the middleware instead of exiting.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
             # A node that failed at its job after starting (the recorder's disk is full) says so.
             status = status or int(getattr(node, 'exit_status', 0) or 0)
         rclpy.try_shutdown()
     return status
+
+
+def _on_done(node, ended, end_when_done: bool) -> None:
+    if (end_when_done or getattr(node, 'exit_status', 0)) and not ended.done():
+        ended.set_result(None)
+
+
+PARENT_GRACE = 1.5   # [s] from the parent's death to a forced exit if the clean stop hangs
+
+
+def exit_with_parent() -> None:
+    """With rosenv.PARENT_PIPE_ENV set: SIGTERM ourselves when stdin closes (the runner has gone).
+
+    Works through wrappers that keep standard input (``ros2 run``), unlike PR_SET_PDEATHSIG,
+    which would only watch the wrapper. The SIGTERM goes through our own handler, so the node
+    stops cleanly and releases its DDS resources; if that hangs, the process exits anyway.
+    """
+    import os
+    import threading
+    import time
+
+    from hop_ros.rosenv import PARENT_PIPE_ENV
+
+    if os.environ.get(PARENT_PIPE_ENV) != '1':
+        return
+
+    def watch() -> None:
+        try:
+            while os.read(0, 4096):
+                pass
+        except OSError:
+            pass
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(PARENT_GRACE)
+        os._exit(1)
+
+    threading.Thread(target=watch, name='exit_with_parent', daemon=True).start()
 
 
 def flush(node, timeout: float = 2.0) -> None:
@@ -257,12 +312,12 @@ def flush(node, timeout: float = 2.0) -> None:
         publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
 
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (what a user error prints)."""
     return ' '.join(str(exc).split())
 
 
-def _log_error(node, name: str, text: str) -> None:
-    # The node may not exist yet (its __init__ raised): log through a bare logger of that name.
+def _log_error(name: str, text: str) -> None:
+    # Through a bare logger of the process's name: the node may not exist (its __init__ raised).
     import rclpy.logging
-    logger = node.get_logger() if node is not None else rclpy.logging.get_logger(name)
-    logger.error(text)
+    rclpy.logging.get_logger(name).error(text)

@@ -1,46 +1,15 @@
 """simulator: the hopper's mechanics, one control period at a time, fed by an actuator's force.
 
-Each step k covers [t_k, t_k + Ts) with t_k = k * Ts computed from the integer k (stamps carry
-the integer k * Ts_ns, so nothing drifts). The muscle force F_k that answers ``hopper/state`` k
-(``muscle/force`` with the same stamp) is held over the period and integrated with
-:func:`hop_ros.model.hopper.hold_step` -- the closed-form step of the core's sampled-control mode
-(:func:`hop_ros.model.hopper.sampled_hops_kernel`). Because that step is exact (the acceleration
-is piecewise constant), there is no internal integration step to choose: the control period is
-the only time step, and no ``integration_step`` parameter is declared.
+Step k covers [k·Ts, (k+1)·Ts); the force answering ``hopper/state`` k is held over it and
+integrated in closed form by :func:`hop_ros.model.hopper.hold_step`, the step of the core's
+sampled-control mode, so the live loop and the offline model are the same physics. The control
+period is the only time step. ``lockstep`` waits for each step's answer (deterministic);
+``realtime`` paces steps by the wall clock and holds the last force when an answer is late.
 
-Per step, in this order: ``hopper/apex_event`` (+ ``hopper/apex``) for every apex inside the
-step, the ``release`` event if a reset is applied at the new boundary, ``hopper/state`` k+1
-(effort: the ground force the held F_k transmits at t_{k+1}, 0 in flight), then ``/clock`` =
-t_{k+1} (after the state, to keep it off the critical path; only while /clock has subscribers).
-
-Modes (read-only parameter ``mode``):
-
-* ``lockstep`` -- deterministic. Step k is integrated inside the callback that receives the
-  answer stamped t_k; answers with another stamp (stale, duplicate) are ignored. Nothing blocks:
-  a supervisor timer re-publishes state k when an actuator appears or after ``step_timeout``
-  without an answer, and warns (once per timeout) that the loop is stalled; the loop resumes as
-  soon as any actuator answers.
-* ``realtime`` -- a wall-clock timer advances one step per Ts (catching up in bursts if late);
-  the force used is the answer for the step if it came in time, else the last force received
-  (held), counted and warned about.
-
-The run starts ``start_delay`` s after ``hopper/state`` has ``min_subscribers`` matched
-subscriptions (and, in lockstep, ``muscle/force`` a publisher, and every node named in
-``start_after_nodes`` subscribes to ``hopper/state`` or ``hopper/apex_event``), and ends by itself after
-``max_hops`` apexes or ``max_sim_time`` seconds (0 = unlimited) or if the state stops being
-finite.
-
-For a runner that composes nodes in one process: ``node.done`` is an rclpy Future completed with
-the reason string when the run ends. Spin with ``spin_until_future_complete(node.done,
-timeout_sec=0.5)`` in a loop: the EventsExecutor of these wheels delivers nothing from
-``spin()``, ``spin_once()`` or an unbounded ``spin_until_future_complete`` (measured). Keep
-``start_delay``: nodes in one process still discover each other through DDS. ``node.finished``,
-``node.stalled`` (lockstep: waiting longer than step_timeout), ``node.step`` (the k being
-waited for), ``node.apex_count`` and ``node.apexes`` (list of (time, height)) are plain
-attributes. ``main()`` exits 0 when the run ends.
-
-Service ``hopper/reset`` (std_srvs/Trigger): drop the mass from the current ``release_height`` at
-the next step boundary (y = release_height, v = 0, pattern clock restarted there).
+Start: the simulator publishes the release and the state of step 0 (a probe), and steps only
+once every node in ``wait_for_nodes`` subscribes to ``hopper/state`` and an answer to that probe
+has arrived. Events are durable, so nodes that join later still get the whole run.
+Topics, timing and the reset service: msg_docs/ (README.md has the step diagram).
 """
 
 from __future__ import annotations
@@ -49,35 +18,102 @@ import math
 import time
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
+from hop_ros.interfaces import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_FORMS, COMMAND_QOS,
+                                DIAGNOSTICS_QOS, DIAGNOSTICS_TOPIC, EVENT_QOS, EVENT_TOPIC,
+                                GROUND_FRAME, HOPPER_JOINT, MODES, RELEASE_EVENT, RESET_SERVICE,
+                                RUN_INFO_QOS, RUN_INFO_TOPIC, STATE_QOS, STATE_TOPIC)
 from hop_ros.model.activation import RELEASE_RANGE
-from hop_ros.model.errors import ModelInputError
-from hop_ros.model.hopper import APEX, hold_step
+from hop_ros.model.hopper import APEX, hold_step, on_ground
 from hop_ros.model.muscle import ground_force
-from hop_ros.model.params import ARRAY_FIELDS, load_params
-from hop_ros.interfaces import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_QOS, EVENT_QOS,
-                                EVENT_TOPIC, FORCE_TOPIC, GROUND_FRAME, HOPPER_JOINT, MODES,
-                                RELEASE_EVENT, RESET_SERVICE, STATE_QOS, STATE_TOPIC)
+from hop_ros.model.perturbation import PerturbationSchedule
+from hop_ros.nodes import run_info
+from hop_ros.nodes.command import command_topic, command_type, read_command
 from hop_ros.nodes.common import (StartupError, changed_values, declare_float, declare_int,
-                                  declare_string, descriptor, profile, run_node, stamp_ns,
-                                  time_msg)
+                                  declare_string, descriptor, profile, run_node, time_msg)
+from hop_ros.nodes.loop_stats import LoopStats
+from hop_ros.nodes.model_params import declare_model_params
 
-_L0 = ARRAY_FIELDS.index('L0')  # in Params.as_array()
-MAX_BURST = 50  # realtime: most steps taken in one timer callback when catching up
+# Realtime: a few steps late are caught up at once (each with the force it has); further
+# behind (the process was descheduled), the schedule slips instead: integrating a burst of
+# steps with held forces would be wrong physics, and the answers could never catch up.
+MAX_CATCH_UP = 5
+DIAGNOSTICS_PERIOD = 1.0  # [s] wall time
+LATE_LOG_PERIOD = 2.0     # [s] at most one late-step warning this often
+WAITING, PROBING, RUNNING, FINISHED = 'waiting', 'probing', 'running', 'finished'
 
 
 class SimulatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('simulator', **kwargs)
+        self._declare()
+        self._ev = np.empty((4, 4))
+        hold_step(1.1, 0.0, 0.0, self._ts, self._p, self._ev)   # compile/load now, not in step 0
+
+        # The run: step k is the one whose answer is awaited; the state is at its start.
+        self.phase = WAITING
+        self.step = 0
+        self._y, self._v, self._held_force = self._release_height, 0.0, 0.0
+        self._pending_release: float | None = None
+        self.apex_count = 0
+        self.apexes: list[tuple[float, float]] = []
+        self.stats = LoopStats()
+        self.done = Future()
+        self.exit_status = 0
+        self.stalled = False
+        self._answer: tuple[tuple[int, int] | None, float] | None = None   # realtime: latest
+        self._sent = [(-1, 0.0), (-1, 0.0)]      # (step, wall time) of the last two states
+        self._probe_since = 0.0
+        self._late_logged = -LATE_LOG_PERIOD
+        self._wall0 = 0.0
+        self._counts = (0, 0)                    # state subscribers, command publishers
+        self._clock_listeners = 0
+
+        self._info = run_info.new_run(
+            self.get_fully_qualified_name(), mode=self._mode, control_period=self._ts,
+            release_height=self._release_height, perturb_every=self._schedule.every,
+            perturb_size=self._schedule.size, params=self._params.to_dict())
+        self._clock_msg = Clock()
+        self._state_msg = JointState(name=[HOPPER_JOINT], position=[0.0], velocity=[0.0],
+                                     effort=[0.0])
+        self._state_msg.header.frame_id = GROUND_FRAME
+        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, profile(STATE_QOS))
+        self._state_pub = self.create_publisher(JointState, STATE_TOPIC, profile(STATE_QOS))
+        self._apex_pub = self.create_publisher(Float64, APEX_TOPIC, profile(EVENT_QOS))
+        self._event_pub = self.create_publisher(JointState, EVENT_TOPIC, profile(EVENT_QOS))
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                               profile(DIAGNOSTICS_QOS))
+        self._info_pub = self.create_publisher(String, RUN_INFO_TOPIC, profile(RUN_INFO_QOS))
+        self._command_sub = self.create_subscription(
+            command_type(self._command_form), self._command_topic, self._on_command,
+            profile(COMMAND_QOS))
+        self.create_subscription(String, RUN_INFO_TOPIC, self._on_run_info,
+                                 profile(RUN_INFO_QOS))
+        self.create_service(Trigger, RESET_SERVICE, self._on_reset)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self._info_pub.publish(run_info.to_msg(self._info))
+        self.create_timer(0.02, self._supervise)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
+        if self._mode == 'realtime':
+            self.create_timer(self._ts, self._on_tick)
+        waits = ', '.join(self._wait_for) or 'no node by name'
+        self.get_logger().info(
+            f'{self._mode} hopper, Ts = {self._ts * 1e3:g} ms, release from '
+            f'{self._release_height:g} m; waiting for {waits} and an answer on '
+            f'{self._command_sub.topic_name} (run {self._info["run_id"][:8]})')
+
+    def _declare(self) -> None:
         lo, hi = RELEASE_RANGE
         self._release_height = declare_float(
             self, 'release_height', 1.05, lo, hi,
@@ -93,95 +129,53 @@ class SimulatorNode(Node):
             choices=MODES, read_only=True)
         self._step_timeout = declare_float(
             self, 'step_timeout', 1.0, 0.01, 3600.0,
-            'Lockstep: seconds without an answer before a stall warning and a re-publish.')
+            'Lockstep (and the start probe): seconds without an answer before a warning and a '
+            're-send of the state.')
+        self._start_timeout = declare_float(
+            self, 'start_timeout', 0.0, 0.0, 3600.0,
+            'Seconds to wait for the first answer (to the probe state of step 0) before ending '
+            'with an error, exit status 1 (0 = wait as long as it takes).', read_only=True)
         self._max_hops = declare_int(
             self, 'max_hops', 0, 0, 1_000_000_000,
             'End the run after this many apexes (0 = unlimited).')
         self._max_sim_time = declare_float(
             self, 'max_sim_time', 0.0, 0.0, 1e7,
             'End the run at this simulation time [s] (0 = unlimited).')
-        self._min_subscribers = declare_int(
-            self, 'min_subscribers', 1, 0, 1000,
-            'Start once hopper/state has this many matched subscriptions (e.g. 2 to wait for '
-            'the actuator and the activation_pattern node).')
-        # Subscriber counts cannot tell who listens (a recorder counts too); names can.
-        self._start_after = [n for n in self.declare_parameter(
-            'start_after_nodes', [''], descriptor(
-                'Also wait until each of these nodes subscribes to hopper/state or '
-                'hopper/apex_event (names from the ROS graph; empty = do not wait for names).',
+        self._wait_for = [n for n in self.declare_parameter(
+            'wait_for_nodes', [''], descriptor(
+                'Step only once each of these nodes (by name) subscribes to hopper/state; '
+                'empty = wait only for an answer to the probe state.',
                 ptype=ParameterType.PARAMETER_STRING_ARRAY)).value if n]
-        self._start_delay = declare_float(
-            self, 'start_delay', 0.25, 0.0, 60.0,
-            'Seconds to wait once the start condition holds, so that the other nodes\' own '
-            'connections (activation_pattern -> actuator) are matched too.')
-        params_file = declare_string(
-            self, 'params_file', '',
-            'Model parameter YAML (L0, m, g, ground_clamp are used here); empty = the '
-            "package's config/params.yaml.", read_only=True)
-
+        every = declare_int(
+            self, 'perturb_every', 0, 0, 1_000_000,
+            'Every this many natural apexes, drop from the fixed-point estimate +- '
+            'perturb_size at the next step (0 = never): what the live S is measured from.')
+        size = declare_float(self, 'perturb_size', 0.005, 1e-6, 0.1,
+                             'Size [m] of the alternating drops around the fixed point.')
+        self._command_form = declare_string(
+            self, 'command_form', COMMAND_FORMS[0],
+            'How the force arrives: joint_state (stamped, on muscle/force) or '
+            "float64_multi_array (ros2_control's forward command form).",
+            choices=COMMAND_FORMS, read_only=True)
+        self._command_topic = command_topic(self._command_form, declare_string(
+            self, 'command_topic', '',
+            "Topic of the force commands ('' = muscle/force, or effort_controller/commands "
+            'for float64_multi_array).', read_only=True))
+        self._params = declare_model_params(self, read_only=True)
+        self._p = self._params.as_array()
+        self._L0 = self._params.L0
         ts_ns = round(period * 1e9)
         if ts_ns <= 0 or abs(ts_ns - period * 1e9) > 1e-3:
             raise StartupError(f'control_period={period!r}: expected a whole number of '
                                f'nanoseconds in [1e-05, 0.1] s')
-        try:
-            params = load_params(params_file or None)
-        except ModelInputError as exc:
-            raise StartupError(str(exc)) from None
-        self._p = params.as_array()
-        # The descriptor's range cannot know L0 (params_file): a drop from below it starts in
-        # stance, not from a release.
-        error = self._release_error(self._release_height)
-        if error:
-            raise StartupError(error)
         self._ts_ns = ts_ns
         # Ts_ns / 1e9 is the double nearest to the period (0.001 for 1 ms), as the core uses.
         self._ts = ts_ns / 1e9
-        self._ev = np.empty((4, 4))
-        # Compile/load the kernels now, not on the first step of the loop.
-        hold_step(1.1, 0.0, 0.0, self._ts, self._p, self._ev)
-
-        # The run's state: step k is the one whose answer is awaited.
-        self.step = 0
-        self._y = self._release_height
-        self._v = 0.0
-        self._held_force = 0.0      # the force of the last step (ground force in the state)
-        self.started = False
-        self.finished = False
-        self.stalled = False
-        self.apex_count = 0
-        self.apexes: list[tuple[float, float]] = []
-        self.late_steps = 0          # realtime: steps that used a held force
-        self.done = Future()
-        self._pending_reset = False
-        self._sent_wall = 0.0
-        self._ready_since: float | None = None
-        self._clock_listeners = 0
-        self._wall0 = 0.0
-        self._force_publishers = 0
-        self._state_subscribers = 0
-        self._answer: tuple[int, float] | None = None   # realtime: latest (stamp, force)
-
-        self._clock_msg = Clock()
-        self._state_msg = JointState(name=[HOPPER_JOINT], position=[0.0], velocity=[0.0],
-                                     effort=[0.0])
-        self._state_msg.header.frame_id = GROUND_FRAME
-        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, profile(STATE_QOS))
-        self._state_pub = self.create_publisher(JointState, STATE_TOPIC, profile(STATE_QOS))
-        self._apex_pub = self.create_publisher(Float64, APEX_TOPIC, profile(EVENT_QOS))
-        self._event_pub = self.create_publisher(JointState, EVENT_TOPIC, profile(EVENT_QOS))
-        self._force_sub = self.create_subscription(JointState, FORCE_TOPIC, self._on_force,
-                                                   profile(COMMAND_QOS))
-        self.create_service(Trigger, RESET_SERVICE, self._on_reset)
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
-        self._supervisor = self.create_timer(0.02, self._supervise)
-        self._ticker = None
-        if self._mode == 'realtime':
-            self._ticker = self.create_timer(self._ts, self._on_tick)
-        self.get_logger().info(
-            f'{self._mode} hopper, Ts = {self._ts * 1e3:g} ms, release from '
-            f'{self._release_height:g} m; waiting for {self._min_subscribers} subscriber(s) of '
-            f'{STATE_TOPIC}' + (' and an actuator' if self._mode == 'lockstep' else ''))
+        # The descriptor's range cannot know L0: a drop from below it starts in stance.
+        error = self._release_error(self._release_height)
+        if error:
+            raise StartupError(error)
+        self._schedule = PerturbationSchedule(every, size, max(lo, self._L0 + 1e-6), hi)
 
     # -- parameters -------------------------------------------------------------------------
 
@@ -190,14 +184,12 @@ class SimulatorNode(Node):
         values = changed_values(params)
         error = self._release_error(values['release_height']) if 'release_height' in values \
             else None
-        if error:
-            return SetParametersResult(successful=False, reason=error)
-        return SetParametersResult(successful=True)
+        return SetParametersResult(successful=error is None, reason=error or '')
 
     def _release_error(self, height: float) -> str | None:
-        if height >= self._p[_L0]:
+        if height >= self._L0:
             return None
-        return f'release_height={height!r}: expected >= L0 = {self._p[_L0]:g} m'
+        return f'release_height={height!r}: expected >= L0 = {self._L0:g} m'
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
         values = changed_values(params)
@@ -205,95 +197,130 @@ class SimulatorNode(Node):
         self._step_timeout = values.get('step_timeout', self._step_timeout)
         self._max_hops = values.get('max_hops', self._max_hops)
         self._max_sim_time = values.get('max_sim_time', self._max_sim_time)
-        self._min_subscribers = values.get('min_subscribers', self._min_subscribers)
-        self._start_delay = values.get('start_delay', self._start_delay)
+        self._schedule.every = values.get('perturb_every', self._schedule.every)
+        self._schedule.size = values.get('perturb_size', self._schedule.size)
 
-    # -- the loop ---------------------------------------------------------------------------
+    # -- start and supervision --------------------------------------------------------------
 
     def _supervise(self) -> None:
-        if self.finished:
+        if self.phase == FINISHED:
             return
         self._clock_listeners = self._clock_pub.get_subscription_count()
-        subscribers = self._state_pub.get_subscription_count()
-        publishers = self._force_sub.get_publisher_count()
-        appeared = subscribers > self._state_subscribers or publishers > self._force_publishers
-        self._state_subscribers, self._force_publishers = subscribers, publishers
-        if not self.started:
-            ready = subscribers >= self._min_subscribers and (
-                self._mode == 'realtime' or publishers >= 1) and self._named_listeners_present()
-            if not ready:
-                self._ready_since = None
-            elif self._ready_since is None:
-                self._ready_since = time.monotonic()
-            elif time.monotonic() - self._ready_since >= self._start_delay:
-                self._start()
+        counts = (self._state_pub.get_subscription_count(),
+                  self._command_sub.get_publisher_count())
+        appeared = counts[0] > self._counts[0] or counts[1] > self._counts[1]
+        self._counts = counts
+        now = time.monotonic()
+        if self.phase == WAITING:
+            if self._named_listeners_present():
+                self.phase, self._probe_since = PROBING, now
+                self._release(self._release_height)
+                self._publish_state()
             return
-        if self._mode != 'lockstep':
+        if self.phase == PROBING and self._start_timeout and \
+                now - self._probe_since > self._start_timeout:
+            self.get_logger().error(
+                f'no answer on {self._command_sub.topic_name} to the probe state within '
+                f'{self._start_timeout:g} s ({counts[1]} publisher(s)): is an actuator running '
+                f'in this domain and namespace? Not started (nothing was simulated)')
+            self._finish('no actuator answered the probe', status=1)
             return
-        waited = time.monotonic() - self._sent_wall
+        if self.phase == RUNNING and self._mode == 'realtime':
+            return
+        waited = now - self._sent[-1][1]
         if appeared:
-            # A new actuator missed state k (volatile QoS): give it the step to answer.
+            # A new listener missed the state (volatile QoS): give it the step to answer.
             self._publish_state()
         elif waited > self._step_timeout:
             self.stalled = True
+            what = 'start: waiting for an answer to the probe state' if self.phase == PROBING \
+                else f'lockstep stalled: no answer for step {self.step}'
             self.get_logger().warning(
-                f'lockstep stalled: no {FORCE_TOPIC} answer for step {self.step} '
-                f'(t = {self.step * self._ts:.6f} s) after {waited:.1f} s; '
-                f'{publishers} publisher(s) of {FORCE_TOPIC}; waiting and re-sending the state')
+                f'{what} (t = {self.step * self._ts:.6f} s) after {waited:.1f} s on '
+                f'{self._command_sub.topic_name} ({counts[1]} publisher(s)); re-sending the '
+                f'state')
             self._publish_state()
 
     def _named_listeners_present(self) -> bool:
-        if not self._start_after:
+        if not self._wait_for:
             return True
-        names = {info.node_name
-                 for topic in (STATE_TOPIC, EVENT_TOPIC)
-                 for info in self.get_subscriptions_info_by_topic(self.resolve_topic_name(topic))}
-        return all(name in names for name in self._start_after)
+        names = {info.node_name for info in self.get_subscriptions_info_by_topic(
+            self._state_pub.topic_name)}
+        return all(name in names for name in self._wait_for)
 
-    def _start(self) -> None:
-        self.started = True
-        self._wall0 = time.monotonic()
-        self._release(self._release_height)
-        self._publish_state()
-
-    def _on_force(self, msg: JointState) -> None:
-        if not self.started or self.finished:
+    def _on_run_info(self, msg: String) -> None:
+        other = run_info.parse(msg)
+        if other is None or other['run_id'] == self._info['run_id'] \
+                or not run_info.is_older(other, self._info) or self.phase == FINISHED:
             return
-        if not msg.effort or not math.isfinite(msg.effort[0]):
+        line = run_info.conflict_line(str(self.context.get_domain_id()), self.get_namespace(),
+                                      other)
+        self.get_logger().error(line)
+        self._finish('another simulator in this domain and namespace', status=2)
+
+    # -- the loop ---------------------------------------------------------------------------
+
+    def _on_command(self, msg) -> None:
+        if self.phase not in (PROBING, RUNNING):
+            return
+        stamp, force = read_command(msg, self._command_form)
+        if force is None:
             self.get_logger().warning(
-                f'{FORCE_TOPIC}: effort={list(msg.effort)!r}: expected one finite force [N]; '
+                f'{self._command_sub.topic_name}: {msg!r:.120}: expected one finite force [N]; '
                 f'ignored', throttle_duration_sec=1.0)
             return
-        ns = stamp_ns(msg.header.stamp)
+        step = self.step if stamp is None else self._step_of(stamp)
+        now = time.monotonic()
+        for sent_step, wall in self._sent:
+            if sent_step == step:
+                self.stats.reply(now - wall)
         if self._mode == 'realtime':
-            self._answer = (ns, float(msg.effort[0]))
+            self._answer = (step, force)
+            if self.phase == PROBING and step == 0:
+                self.phase, self._wall0 = RUNNING, now
             return
-        if ns != self.step * self._ts_ns:
+        if step != self.step:
             return  # an answer to an earlier step (duplicate or stale): already integrated
         if self.stalled:
             self.stalled = False
-            self.get_logger().info(f'lockstep resumed at step {self.step}')
-        self._advance(float(msg.effort[0]))
-        if not self.finished:
+            self.get_logger().info(f'lockstep {"started" if self.phase == PROBING else "resumed"}'
+                                   f' at step {self.step}')
+        if self.phase == PROBING:
+            self.phase, self._wall0 = RUNNING, now
+        self.stats.step(False)
+        self._advance(force)
+        if self.phase != FINISHED:
             self._publish_state()
 
+    def _step_of(self, stamp: tuple[int, int]) -> int:
+        ns = stamp[0] * 1_000_000_000 + stamp[1]
+        return ns // self._ts_ns if ns % self._ts_ns == 0 else -1
+
     def _on_tick(self) -> None:
-        if not self.started or self.finished:
+        if self.phase != RUNNING:
             return
-        due = int((time.monotonic() - self._wall0) / self._ts)
-        for _ in range(min(due - self.step, MAX_BURST)):
+        now = time.monotonic()
+        due = int((now - self._wall0) / self._ts)
+        if due - self.step > MAX_CATCH_UP:
+            slip = (due - self.step - 1) * self._ts
+            self._wall0 += slip
+            self.stats.slip(slip)
+            due = self.step + 1
+        for _ in range(due - self.step):
             answer = self._answer
-            if answer is not None and answer[0] == self.step * self._ts_ns:
-                force = answer[1]
-            else:
-                # Late or missing answer: hold the last force received.
-                force = answer[1] if answer is not None else 0.0
-                self.late_steps += 1
+            on_time = answer is not None and answer[0] == self.step
+            # Late or missing: hold the last force received.
+            force = answer[1] if answer is not None else 0.0
+            lateness = now - (self._wall0 + (self.step + 1) * self._ts)
+            self.stats.step(not on_time, lateness)
+            if not on_time and now - self._late_logged >= LATE_LOG_PERIOD:
+                # Throttled here: rclpy's own throttle costs ~0.3 ms a call, on every late step.
+                self._late_logged = now
                 self.get_logger().warning(
                     f'realtime: no answer for step {self.step} in time; holding the last force '
-                    f'({self.late_steps} late steps so far)', throttle_duration_sec=2.0)
+                    f'({self.stats.late_steps} late steps so far)')
             self._advance(force)
-            if self.finished:
+            if self.phase == FINISHED:
                 return
             self._publish_state()
 
@@ -310,26 +337,30 @@ class SimulatorNode(Node):
             self.get_logger().error(
                 f'state left the model at t = {self.step * self._ts:.6f} s '
                 f'(y = {self._y!r} m): ending the run')
-            self._finish('non-finite state')
-            return
-        if self._max_hops and self.apex_count >= self._max_hops:
+            self._finish('non-finite state', status=1)
+        elif self._max_hops and self.apex_count >= self._max_hops:
             self._finish(f'{self.apex_count} apexes')
         elif self._max_sim_time and self.step * self._ts >= self._max_sim_time:
             self._finish(f'sim time {self.step * self._ts:g} s')
-        elif self._pending_reset:
-            self._pending_reset = False
-            self._release(self._release_height)
+        elif self._pending_release is not None:
+            height, self._pending_release = self._pending_release, None
+            self._release(height)
 
     def _on_apex(self, t_apex: float, height: float) -> None:
         self.apex_count += 1
         self.apexes.append((t_apex, height))
-        self._event_pub.publish(self._event_msg(APEX_EVENT, height, round(t_apex * 1e9)))
+        ns = round(t_apex * 1e9)
+        self._event_pub.publish(self._event_msg(APEX_EVENT, height, ns))
         self._apex_pub.publish(Float64(data=height))
+        target = self._schedule.on_event(APEX_EVENT, height, ns)
+        if target is not None and self._pending_release is None:
+            self._pending_release = target
 
     def _release(self, height: float) -> None:
         self._y, self._v, self._held_force = float(height), 0.0, 0.0
-        self._event_pub.publish(self._event_msg(RELEASE_EVENT, height,
-                                                self.step * self._ts_ns))
+        ns = self.step * self._ts_ns
+        self._event_pub.publish(self._event_msg(RELEASE_EVENT, height, ns))
+        self._schedule.on_event(RELEASE_EVENT, height, ns)
 
     def _event_msg(self, kind: str, height: float, ns: int) -> JointState:
         msg = JointState(name=[kind], position=[height])
@@ -343,12 +374,12 @@ class SimulatorNode(Node):
         sec, nanosec = divmod(self.step * self._ts_ns, 1_000_000_000)
         msg = self._state_msg
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-        on_ground = self._y < self._p[_L0] or (self._y == self._p[_L0] and self._v <= 0.0)
         msg.position[0] = self._y
         msg.velocity[0] = self._v
-        msg.effort[0] = float(ground_force(self._held_force, self._p)) if on_ground else 0.0
+        msg.effort[0] = float(ground_force(self._held_force, self._p)) \
+            if on_ground(self._y, self._v, self._L0) else 0.0
         self._state_pub.publish(msg)
-        self._sent_wall = time.monotonic()
+        self._sent = [self._sent[-1], (self.step, time.monotonic())]
         # After the state, so it is off the critical path; skipped while nobody listens (the
         # supervisor refreshes the count at 50 Hz).
         if self._clock_listeners:
@@ -356,13 +387,44 @@ class SimulatorNode(Node):
             stamp.sec, stamp.nanosec = sec, nanosec
             self._clock_pub.publish(self._clock_msg)
 
-    def _finish(self, reason: str) -> None:
-        self.finished = True
+    def report(self) -> dict:
+        """The loop's accounting (msg_docs/diagnostics.md), also published on /diagnostics."""
+        wall = time.monotonic() - self._wall0 if self._wall0 else 0.0
+        return dict(self.stats.report(), mode=self._mode, phase=self.phase,
+                    sim_time=self.step * self._ts, apexes=self.apex_count,
+                    run_id=self._info['run_id'],
+                    real_time_factor=self.step * self._ts / wall if wall > 0 else None)
+
+    def _publish_diagnostics(self) -> None:
+        if self.phase == WAITING:
+            return
+        report = self.report()
+        latency = report.pop('reply_latency_s')
+        values = {**report, **{f'reply_latency_{k}_s' if k != 'n' else 'replies': v
+                               for k, v in latency.items()}}
+        late = report['late_fraction'] > 0.005
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if late else DiagnosticStatus.OK,
+            name=f'{self.get_name()}: loop', hardware_id=self.get_fully_qualified_name(),
+            message=(f'{self._mode}, {report["late_steps"]} of {report["steps"]} steps late'),
+            values=[KeyValue(key=k, value='' if v is None else str(v)) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+    def _finish(self, reason: str, status: int = 0) -> None:
+        if self.phase == FINISHED:
+            return
+        self.phase = FINISHED
         self.stalled = False
-        wall = time.monotonic() - self._wall0
+        self.exit_status = status
+        if self._wall0 or self.stats.steps:
+            self._publish_diagnostics()
+        # The outcome goes into the durable run description: a late joiner still learns it.
+        self._info['result'] = dict(self.report(), reason=reason, exit_status=status)
+        self._info_pub.publish(run_info.to_msg(self._info))
         self.get_logger().info(f'run finished: {reason} at t = {self.step * self._ts:.6f} s '
-                               f'(step {self.step}; {wall:.2f} s wall, '
-                               f'{self.step / max(wall, 1e-9):.0f} steps/s)')
+                               f'(step {self.step}; {self.stats.late_steps} late)')
         if not self.done.done():
             self.done.set_result(reason)
 
@@ -370,17 +432,17 @@ class SimulatorNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         height = self._release_height
-        if self.finished:
+        if self.phase == FINISHED:
             response.success = False
             response.message = (f'run finished at t = {self.step * self._ts:.6f} s; '
                                 f'no drop (restart the simulator)')
             return response
-        if not self.started:
+        if self.phase == WAITING:
             response.success = True
             response.message = f'drop from {height:g} m at sim time 0.000000 s (the start)'
             return response
-        self._pending_reset = True
-        # Lockstep applies it after the awaited step k, i.e. at boundary k+1; realtime likewise.
+        self._pending_release = height
+        # Applied after the awaited step k, at boundary k+1 (both modes).
         boundary = self.step + 1
         response.success = True
         response.message = (f'drop from {height:g} m at sim time {boundary * self._ts:.6f} s '

@@ -9,7 +9,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import sys
-import warnings
 
 import numpy as np
 import pytest
@@ -64,23 +63,16 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
         # No gap anywhere (a reset may repeat a stamp, it never skips one).
         assert len(stamps) > 1000 and steps.min() >= 0 and steps.max() == period, \
             (topic, sorted(set(steps.tolist())))
+    # A recorder started beside the run holds every event the run published, exactly once and
+    # in order: the events are durable and the recorder subscribes as the publisher offers.
     events = [m.decode() for m in read_bag(bag, topics=['/hopper/apex_event'])]
-    recorded = [(e.name[0], e.position[0]) for e in events]
-    observed = [(e['kind'], e['height']) for e in summary['events']]
-    # The recorder listens from before the suite starts, so it holds every event the runner saw
-    # as one unbroken run, and possibly more: the simulator's start gate counts subscribers of
-    # hopper/state, which the recorder is too, so the first events can pass before the runner's
-    # own subscriptions match (the runner then re-drops, see summary['initial_redrop']).
-    n = len(observed)
-    starts = [i for i in range(len(recorded) - n + 1) if recorded[i:i + n] == observed]
-    if not starts and recorded[len(recorded) - n + 1:] == observed[:-1]:
-        # The simulator is stopped right after the last apex; a node that exits without
-        # waiting for acknowledgements can deliver its last message to one reader only.
-        warnings.warn('the recorder missed the final apex event (simulator shutdown race)')
-        starts = [len(recorded) - n + 1]
-    assert starts, (len(recorded), n, recorded[:3], observed[:3])
-    if starts[0] > 0:
-        assert summary['initial_redrop'], 'runner missed the first events but did not re-drop'
+    recorded = [(e.name[0], e.position[0], e.header.stamp.sec + e.header.stamp.nanosec * 1e-9)
+                for e in events]
+    observed = [(e['kind'], e['height'], e['sim_time']) for e in summary['events']]
+    assert recorded == observed
+    assert observed[0][0] == 'release' and observed[0][2] == 0.0
+    pairs = [list(m.decode().data) for m in read_bag(bag, topics=['/analysis/pairs'])]
+    assert pairs == summary['pairs'] and len(pairs) == summary['hops_requested']
     live = [list(m.decode().data) for m in read_bag(bag, topics=['/analysis/return_map'])]
     assert live and live[-1][1] == summary['S']
 

@@ -21,6 +21,16 @@ def spin_until(executor, predicate, timeout: float = 30.0, step: float = 0.02) -
     return True
 
 
+def wait_for_text(spawn, proc, text: str, timeout: float, step: float = 0.05) -> bool:
+    """Until ``text`` is in the spawned process's output; False on timeout or if it exited."""
+    deadline = time.monotonic() + timeout
+    while text not in spawn.output(proc):
+        if time.monotonic() > deadline or proc.poll() is not None:
+            return text in spawn.output(proc)
+        time.sleep(step)
+    return True
+
+
 def child_env(env: dict[str, str]) -> dict[str, str]:
     """``env`` with the checkout on PYTHONPATH, so ``python -m hop_ros...`` children import it."""
     env = dict(env)

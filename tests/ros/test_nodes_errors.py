@@ -164,7 +164,7 @@ def test_killed_actuator_stalls_then_resumes(tools, node_proc, spawn, observer):
              '-p', 'initial_activation:=1.0']
     act = node_proc('actuator', *fixed, label='actuator1')
     sim = node_proc('simulator', '-p', 'step_timeout:=0.5', '-p', 'release_height:=1.1',
-                    '-p', 'min_subscribers:=2')
+                    '-p', 'wait_for_nodes:=[actuator]')
     assert tools.spin_until(executor, lambda: len(obs.apexes) >= 2)
     act.kill()
     act.wait(10)

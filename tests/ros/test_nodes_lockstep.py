@@ -32,7 +32,7 @@ def run_composed(tools, context, fl, fv, pattern, release=1.1, n_hops=N_HOPS, re
     WAIT, spin_until = tools.WAIT, tools.spin_until
     sim = SimulatorNode(context=context, parameter_overrides=[
         Parameter('release_height', value=release), Parameter('max_hops', value=n_hops),
-        Parameter('min_subscribers', value=3)])
+        Parameter('wait_for_nodes', value=['actuator', 'activation_pattern'])])
     act = ActuatorNode(context=context, parameter_overrides=[
         Parameter('fl_model', value=fl), Parameter('fv_model', value=fv)])
     pat = ActivationPatternNode(context=context, parameter_overrides=[
@@ -45,14 +45,14 @@ def run_composed(tools, context, fl, fv, pattern, release=1.1, n_hops=N_HOPS, re
     try:
         if reset_after is not None:
             client = obs.create_client(Trigger, RESET_SERVICE)
-            assert spin_until(executor, lambda: sim.apex_count >= reset_after or sim.finished)
+            assert spin_until(executor, lambda: sim.apex_count >= reset_after or sim.phase == 'finished')
             sim.set_parameters([Parameter('release_height', value=reset_height)])
             future = client.call_async(Trigger.Request())
             assert spin_until(executor, future.done)
             assert future.result().success, future.result().message
             assert f'{reset_height:g} m' in future.result().message
         executor.spin_until_future_complete(sim.done, timeout_sec=WAIT)
-        assert sim.finished, f'run did not finish within {WAIT} s (step {sim.step})'
+        assert sim.phase == 'finished', f'run did not finish within {WAIT} s (step {sim.step})'
         # The last events are in flight to the observer still.
         spin_until(executor, lambda: len(obs.apexes) >= n_hops
                    and sum(e[0] == 'apex' for e in obs.events) >= n_hops, timeout=5.0)
@@ -73,7 +73,7 @@ def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, spawn, obse
     act = node_proc('actuator')
     pat = node_proc('activation_pattern', '-p', f'pattern_file:={pattern}')
     sim = node_proc('simulator', '-p', 'release_height:=1.1', '-p', f'max_hops:={N_HOPS}',
-                    '-p', 'min_subscribers:=3')
+                    '-p', 'wait_for_nodes:=[actuator, activation_pattern]')
     assert spin_until(executor, lambda: len(obs.apexes) >= N_HOPS or sim.poll() is not None)
     assert spin_until(executor, lambda: len(obs.apexes) >= N_HOPS
                       and len(obs.events) >= N_HOPS + 1, timeout=5.0)

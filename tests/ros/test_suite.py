@@ -1,4 +1,4 @@
-"""The suite runner end to end: real node processes over real DDS, the live S, Ctrl-C, bad input.
+"""The suite runner end to end: real node processes over real DDS, as a user runs it.
 
 Each test runs ``python -m hop_ros.suite`` as a child in the test's own domain (the runner keeps
 a ROS_DOMAIN_ID the user set), bounded by ``--timeout`` and by the spawn fixture's teardown.
@@ -8,21 +8,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import signal
 import sys
-import time
 
 import numpy as np
 import pytest
 
 pytest.importorskip('rclpy')
 
-from _suite_helpers import child_env, pattern_for  # noqa: E402
+from _suite_helpers import child_env, pattern_for, wait_for_text  # noqa: E402
 
 TOLERANCE_S = 0.05      # live S vs offline S of the sampled model (issue 3)
 CONTROL_PERIOD = 1e-3
-RUN_TIMEOUT = 90.0      # [s] the runner's own bound; the wait below is a little longer
+RUN_TIMEOUT = 90.0      # [s] the runner's own bound; the waits below are a little longer
 
 
 def suite_cmd(*args: str) -> list[str]:
@@ -41,54 +38,81 @@ def offline(fl: str, fv: str, pattern_file) -> tuple[float, float]:
     return best.y, best.S
 
 
-@pytest.mark.parametrize('fl, fv, composed', [('hill', 'hill', False),
-                                              ('constant', 'linear', True)])
-def test_live_slope_matches_offline_sampled_model(spawn, tmp_path, fl, fv, composed):
-    pattern = pattern_for(fl, fv, tmp_path)
-    yfix_off, S_off = offline(fl, fv, pattern)
-    summary_file = tmp_path / 'summary.json'
-    bag = tmp_path / 'apexes'
-    args = ['--fl', fl, '--fv', fv, '--pattern', str(pattern), '--hops', '24',
-            '--release-height', f'{yfix_off + 0.03:.4f}', '--perturb-every', '3',
-            '--perturb-size', '0.005', '--record', str(bag), '--summary-json', str(summary_file),
-            '--log-dir', str(tmp_path / 'logs'), '--timeout', str(RUN_TIMEOUT), '-q']
-    if composed:
-        args.append('--composed')
-    proc = spawn(suite_cmd(*args), name='suite', env=child_env(spawn.env))
+def run_suite(spawn, tmp_path, *args: str, name: str = 'suite') -> dict:
+    summary_file = tmp_path / f'{name}.json'
+    proc = spawn(suite_cmd(*args, '--summary-json', str(summary_file), '--timeout',
+                           str(RUN_TIMEOUT), '-q'), name=name, env=child_env(spawn.env))
     assert proc.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(proc)
-    summary = json.loads(summary_file.read_text())
+    return json.loads(summary_file.read_text())
 
-    assert summary['status'] == 'done'
-    assert summary['domain_id'] == int(spawn.env['ROS_DOMAIN_ID'])
-    assert summary['apexes_analysed'] >= 24
-    # Every node ended (how cleanly is test_ctrl_c_...'s subject).
-    assert all(code is not None for code in summary['exit_codes'].values())
-    assert summary['launcher'] == ('composed' if composed else 'python -m')
-    # The schedule perturbed around the fixed point, and the analysis fitted those pairs.
-    done = [p for p in summary['perturbations'] if p['ok']]
-    assert len(done) >= 4
-    assert all(abs(p['release_height'] - yfix_off) < 0.01 for p in done)
-    assert summary['fixed_point'] == pytest.approx(yfix_off, abs=1e-3)
-    assert abs(summary['S'] - S_off) <= TOLERANCE_S, (summary['S'], S_off)
-    assert summary['S_stderr'] < TOLERANCE_S
-    assert summary['real_time_factor'] > 0
 
-    # The first chain starts at the requested drop; the bag holds every event the runner saw.
-    assert summary['events'][0]['kind'] == 'release'
+def bag_events(bag) -> list[tuple[str, float, float]]:
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
     from mcap.reader import make_reader
 
-    heights = []
+    events = []
     for f in sorted(bag.glob('*.mcap')):
         with open(f, 'rb') as fh:
             for _s, channel, message in make_reader(fh).iter_messages():
-                if channel.topic == 'hopper/apex_event':
+                if channel.topic.lstrip('/') == 'hopper/apex_event':
                     msg = deserialize_message(bytes(message.data), JointState)
-                    heights.append((msg.name[0], msg.position[0]))
-    seen = [(e['kind'], e['height']) for e in summary['events']]
-    assert heights[:len(seen)] == seen
+                    stamp = msg.header.stamp
+                    events.append((msg.name[0], msg.position[0],
+                                   stamp.sec + stamp.nanosec * 1e-9))
+    return events
+
+
+@pytest.mark.parametrize('fl, fv, composed', [('hill', 'hill', False),
+                                              ('constant', 'linear', True)])
+def test_live_slope_matches_offline_sampled_model(spawn, tmp_path, fl, fv, composed):
+    pattern = pattern_for(fl, fv, tmp_path)
+    yfix_off, S_off = offline(fl, fv, pattern)
+    bag = tmp_path / 'apexes'
+    args = ['--fl', fl, '--fv', fv, '--pattern', str(pattern), '--hops', '24',
+            '--release-height', f'{yfix_off + 0.03:.4f}', '--perturb-every', '3',
+            '--perturb-size', '0.005', '--record', str(bag), '--log-dir', str(tmp_path / 'logs')]
+    summary = run_suite(spawn, tmp_path, *args, *(['--composed'] if composed else []))
+
+    assert summary['status'] == 'done'
+    assert summary['domain_id'] == int(spawn.env['ROS_DOMAIN_ID'])
+    assert summary['launcher'] == ('composed' if composed else 'python -m')
+    # Exactly the requested apexes: the simulator ends the run after the 24th.
+    assert summary['apexes_analysed'] == 24
+    assert [e['kind'] for e in summary['events']].count('apex') == 24
+    assert all(code is not None for code in summary['exit_codes'].values())
+    # The first chain starts at the requested drop; every 3 natural apexes the simulator drops
+    # the mass near the fixed point, at the step after the apex (summary: reset_steps).
+    events = summary['events']
+    assert events[0] == {'kind': 'release', 'height': float(f'{yfix_off + 0.03:.4f}'),
+                         'sim_time': 0.0}
+    releases = [i for i, e in enumerate(events) if e['kind'] == 'release']
+    assert len(releases) == 1 + 7 and len(summary['reset_steps']) == 7
+    for i, step in zip(releases[1:], summary['reset_steps']):
+        assert [e['kind'] for e in events[i - 3:i]] == ['apex'] * 3
+        assert step == int(np.floor(events[i - 1]['sim_time'] / CONTROL_PERIOD)) + 1
+        assert events[i]['sim_time'] == pytest.approx(step * CONTROL_PERIOD, abs=1e-12)
+        assert abs(events[i]['height'] - yfix_off) < 0.01
+    assert summary['fixed_point'] == pytest.approx(yfix_off, abs=1e-3)
+    assert abs(summary['S'] - S_off) <= TOLERANCE_S, (summary['S'], S_off)
+    assert summary['S_stderr'] < TOLERANCE_S
+    assert summary['offline']['sampled']['S'] == pytest.approx(S_off, abs=1e-9)
+    assert summary['real_time_factor'] > 0 and summary['late_steps'] == 0
+    # The analysis node's bag holds every event of the run, in order.
+    assert [(k, h) for k, h, _ in bag_events(bag)] == [(e['kind'], e['height'])
+                                                        for e in events]
+
+
+def test_perturbed_lockstep_runs_are_identical(spawn, tmp_path):
+    """Two runs of the same command: the same events (kind, sim time, height), bit for bit."""
+    args = ['--hops', '16', '--perturb-every', '2', '--release-height', '1.1']
+    first = run_suite(spawn, tmp_path, *args, name='first')
+    second = run_suite(spawn, tmp_path, *args, name='second')
+    assert first['status'] == second['status'] == 'done'
+    assert first['events'] == second['events']
+    assert first['reset_steps'] == second['reset_steps'] and len(first['reset_steps']) == 7
+    assert first['S'] == second['S'] and first['S'] is not None
 
 
 def test_domain_id_option_is_used(spawn, tmp_path, ros_domain):
@@ -105,74 +129,106 @@ def test_domain_id_option_is_used(spawn, tmp_path, ros_domain):
     assert proc.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(proc)
     summary = json.loads(summary_file.read_text())
     assert summary['domain_id'] == ros_domain
-    assert summary['apexes_analysed'] >= 2
+    assert summary['apexes_analysed'] == 2
 
 
-def test_constants_repeated_for_a_light_import_agree_with_the_model():
-    """suite.py repeats LAWS and RELEASE_RANGE (importing hop_ros.model loads numba)."""
-    from hop_ros import suite
-    from hop_ros.model.activation import RELEASE_RANGE
-    from hop_ros.model.muscle import LAWS
-
-    assert suite.LAWS == LAWS
-    assert suite.RELEASE_RANGE == RELEASE_RANGE
-
-
-def _wait_for_text(path, text: str, proc, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and proc.poll() is None:
-        if path.exists() and text in path.read_text(errors='replace'):
-            return True
-        time.sleep(0.1)
-    return False
+def test_second_suite_in_the_same_domain_is_refused(spawn, tmp_path):
+    """A second run in the domain exits 2 with one line; the first finishes with S, unmixed."""
+    env = child_env(spawn.env)
+    first_file = tmp_path / 'first.json'
+    first = spawn(suite_cmd('--hops', '40', '--summary-json', str(first_file),
+                            '--timeout', str(RUN_TIMEOUT)), name='first', env=env)
+    assert wait_for_text(spawn, first, '10/40 apexes analysed', RUN_TIMEOUT)
+    second = spawn(suite_cmd('--hops', '40', '--release-height', '1.2', '-q',
+                             '--timeout', str(RUN_TIMEOUT)), name='second', env=env)
+    assert second.wait(timeout=60) == 2, spawn.output(second)
+    out = spawn.output(second)
+    errors = [line for line in out.splitlines() if 'error' in line]
+    domain = spawn.env['ROS_DOMAIN_ID']
+    assert len(errors) == 1 and f'domain {domain}' in errors[0] and 'simulator' in errors[0] \
+        and '--domain-id' in errors[0], out
+    assert 'Traceback' not in out
+    assert first.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(first)
+    summary = json.loads(first_file.read_text())
+    assert summary['status'] == 'done' and summary['S'] is not None
+    assert summary['apexes_analysed'] == 40
+    assert 1.2 not in summary['releases']
 
 
 def test_ctrl_c_stops_every_process_and_writes_summary(spawn, tmp_path):
     summary_file = tmp_path / 'summary.json'
     pattern = pattern_for('hill', 'hill', tmp_path)
-    proc = spawn(suite_cmd('--pattern', str(pattern), '--hops', '100000', '--summary-json',
+    proc = spawn(suite_cmd('--pattern', str(pattern), '--hops', '5000', '--summary-json',
                            str(summary_file), '--log-dir', str(tmp_path / 'logs'),
                            '--timeout', str(RUN_TIMEOUT)),
                  name='suite', env=child_env(spawn.env))
-    log = tmp_path / '00_suite.log'
     # Interrupt once the loop runs (10 apexes analysed), as a user pressing Ctrl-C would.
-    assert _wait_for_text(log, '10/100000 apexes analysed', proc, RUN_TIMEOUT), \
+    assert wait_for_text(spawn, proc, '10/5000 apexes analysed', RUN_TIMEOUT), \
         spawn.output(proc)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(2)
     assert proc.wait(timeout=60) == 130, spawn.output(proc)
     out = spawn.output(proc)
     assert 'Traceback' not in out
     summary = json.loads(summary_file.read_text())
     assert summary['status'] == 'interrupted'
     assert summary['apexes_analysed'] >= 10
-    # Every node stopped on the first SIGINT (status 0, no escalation) and is gone.
+    # Every node stopped on the first SIGINT (status 0, no escalation).
     assert summary['exit_codes'] == {name: 0 for name in summary['pids']}, summary['exit_codes']
     assert set(summary['pids']) == {'simulator', 'actuator', 'activation_pattern', 'analysis'}
-    for pid in summary['pids'].values():
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
+
+
+def test_realtime_run_reports_its_deadlines(spawn, tmp_path):
+    """Realtime, separate processes: the run ends with S and the loop's deadline accounting."""
+    summary = run_suite(spawn, tmp_path, '--mode', 'realtime', '--hops', '24',
+                        '--perturb-every', '3', '--log-dir', str(tmp_path / 'logs'))
+    assert summary['status'] == 'done' and summary['S'] is not None
+    assert summary['apexes_analysed'] == 24
+    assert summary['steps'] == round(summary['sim_time'] / CONTROL_PERIOD) > 10_000
+    assert 0 <= summary['late_steps'] <= summary['steps']
+    assert summary['max_late_s'] >= 0.0
+    latency = summary['reply_latency_s']
+    assert 0 < latency['p50'] <= latency['p99'] <= latency['max']
+    # Late answers are held, not lost: the estimate still belongs to this model.
+    assert abs(summary['S'] - summary['offline']['sampled']['S']) < 0.15
+
+
+STARTED = 'apexes analysed'
 
 
 @pytest.mark.parametrize('args, word', [
     (['--hops', '0'], '--hops'),
+    (['--hops', '6000'], '--hops'),
     (['--fl', 'quadratic'], '--fl'),
     (['--perturb-size', '-1'], '--perturb-size'),
     (['--pattern', '/nonexistent/pattern.yaml'], '/nonexistent/pattern.yaml'),
     (['--fl', 'linear', '--pattern', 'PATTERN'], 'expected M[linear,hill]'),
     (['-p', 'nobody.x=1'], 'NODE.NAME=VALUE'),
+    (['-p', 'simulator.release_height=abc'], "'abc'"),
+    (['-p', 'simulator.release_height=0.5'], 'release_height'),
+    (['-p', 'simulator.L0=1.3', '-p', 'simulator.release_height=1.2'], 'L0 = 1.3'),
+    (['-p', 'simulator.releas_height=1.3'], "did you mean 'release_height'"),
+    (['-p', 'actuator.fl_model=bogus'], 'constant, linear, hill'),
     (['--summary-json', 'BLOCKED/summary.json'], '--summary-json'),
+    (['--summary-json', '/proc/hop_ros.json'], '--summary-json /proc/hop_ros.json'),
+    (['--record', 'BLOCKED'], '--record'),
+    (['--record', '/proc/hop_ros_bag'], '--record /proc/hop_ros_bag'),
+    (['--namespace', '9lives'], '--namespace'),
 ])
-def test_bad_input_is_one_line_and_exit_2(spawn, tmp_path, args, word):
+def test_bad_input_is_one_line_and_exit_2_before_anything_starts(spawn, tmp_path, args, word):
     pattern = pattern_for('hill', 'hill', tmp_path)
     (tmp_path / 'blocked').write_text('a file where a directory is expected')
     args = [str(pattern) if a == 'PATTERN' else
             a.replace('BLOCKED', str(tmp_path / 'blocked')) for a in args]
-    proc = spawn(suite_cmd(*args), name='suite_bad', env=child_env(spawn.env))
+    logs = tmp_path / 'logs'
+    proc = spawn(suite_cmd(*args, '--log-dir', str(logs)), name='suite_bad',
+                 env=child_env(spawn.env))
     assert proc.wait(timeout=60) == 2
     out = spawn.output(proc)
     assert 'Traceback' not in out
     errors = [line for line in out.splitlines() if 'error' in line]
     assert len(errors) == 1 and word in errors[0], out
+    # Refused before any node started: no node ever wrote a log, no run began.
+    assert not (logs.exists() and any(logs.iterdir())) and STARTED not in out
 
 
 def test_register_adds_the_suite_subcommand():
@@ -185,3 +241,4 @@ def test_register_adds_the_suite_subcommand():
     assert args.func is suite.run_from_args
     assert (args.fl, args.fv, args.hops, args.composed) == ('constant', 'linear', 5, True)
     assert np.isclose(args.perturb_size, 0.005)
+

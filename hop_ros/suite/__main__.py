@@ -1,0 +1,5 @@
+import sys
+
+from hop_ros.suite.cli import main
+
+sys.exit(main())

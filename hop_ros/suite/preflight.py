@@ -1,0 +1,94 @@
+"""Check every node's parameters before a run starts, by building each node once, unseen.
+
+The nodes' own declarations (names, types, ranges, choices, cross-checks such as a release height
+below L0) are the only definition of what they accept; building them here, in a context whose
+DDS discovery is off, applies exactly those checks without a node
+becoming visible to anybody. Side effects are avoided: the analysis node is built without its bag.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+from collections.abc import Mapping
+from typing import Any
+
+from hop_ros.interfaces import ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, SIMULATOR
+from hop_ros.suite.config import UsageError
+
+# Parameters whose value would do something when a node is built (open a file).
+SIDE_EFFECTS = {ANALYSIS: {'output': ''}}
+# rclpy's own parameters, which every node has.
+ROS_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
+
+
+def node_classes() -> dict[str, type]:
+    from hop_ros.nodes.activation_pattern import ActivationPatternNode
+    from hop_ros.nodes.actuator import ActuatorNode
+    from hop_ros.nodes.analysis import AnalysisNode
+    from hop_ros.nodes.simulator import SimulatorNode
+    return {SIMULATOR: SimulatorNode, ACTUATOR: ActuatorNode,
+            ACTIVATION_PATTERN: ActivationPatternNode, ANALYSIS: AnalysisNode}
+
+
+def check_nodes(node_params: Mapping[str, Mapping[str, Any]], namespace: str = '') -> None:
+    """Build each node with its parameters; UsageError naming the node and the value if one
+    refuses, or if a parameter is not one the node declares."""
+    import rclpy
+    import rclpy.logging
+    from rclpy.parameter import Parameter
+
+    from hop_ros.nodes.common import one_line, user_errors
+
+    saved = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
+    context = rclpy.Context()
+    try:
+        rclpy.init(context=context)
+    finally:
+        if saved is None:
+            os.environ.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)
+        else:
+            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = saved
+    # Their ready lines would read as if the run had started.
+    for name in node_classes():
+        rclpy.logging.set_logger_level(_logger_name(name, namespace),
+                                       rclpy.logging.LoggingSeverity.ERROR)
+    try:
+        for name, cls in node_classes().items():
+            values = {**node_params.get(name, {}), **SIDE_EFFECTS.get(name, {})}
+            try:
+                overrides = [Parameter(k, value=v) for k, v in values.items()]
+            except (TypeError, ValueError) as exc:
+                raise UsageError(f'-p {name}...: {one_line(exc)}') from None
+            try:
+                node = cls(context=context, namespace=namespace or None,
+                           parameter_overrides=overrides, start_parameter_services=False,
+                           enable_rosout=False)
+            except user_errors() as exc:
+                raise UsageError(f'{name}: {one_line(exc)}') from None
+            try:
+                unknown = unknown_parameter(node, values)
+            finally:
+                node.destroy_node()
+            if unknown:
+                raise UsageError(f'{name}: {unknown}')
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def _logger_name(node: str, namespace: str) -> str:
+    return '.'.join([p for p in namespace.split('/') if p] + [node])
+
+
+def unknown_parameter(node, names) -> str | None:
+    """The complaint about the first of ``names`` that ``node`` does not declare, if any."""
+    declared = set(node._parameters) - ROS_PARAMETERS  # noqa: SLF001 - rclpy keeps them there
+    for name in names:
+        if name not in declared and name not in ROS_PARAMETERS:
+            close = difflib.get_close_matches(name, sorted(declared), n=1)
+            hint = f'; did you mean {close[0]!r}?' if close else ''
+            return (f'{name!r} is not a parameter of {node.get_name()}{hint} '
+                    f'(`ros2 param list` on a running node lists them)')
+    return None
+

@@ -1,0 +1,91 @@
+"""No process of a run outlives its runner: Ctrl-C, SIGTERM or a SIGKILLed runner, every launcher.
+
+The runner's children lead their own process groups and are stopped by signalling the group
+(``ros2 run`` forwards nothing to the node it starts); a SIGKILLed runner cannot stop anything,
+so its children notice the end-of-file on the pipe it held and stop themselves.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from _suite_helpers import child_env, wait_for_text  # noqa: E402
+from hop_ros.suite.processes import ros2_run_available  # noqa: E402
+
+RUN_TIMEOUT = 90.0
+GONE_WITHIN = 5.0    # [s] the bound the issue sets; a bounded wait, not a measurement
+EXPECTED_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 130, signal.SIGKILL: -signal.SIGKILL}
+
+
+def descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (children, grandchildren, ...), from /proc."""
+    parents: dict[int, list[int]] = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            stat = _stat(int(entry))
+            if stat is not None:
+                parents.setdefault(stat[1], []).append(int(entry))
+    found, todo = set(), [pid]
+    while todo:
+        for child in parents.get(todo.pop(), []):
+            if child not in found:
+                found.add(child)
+                todo.append(child)
+    return found
+
+
+def _stat(pid: int) -> tuple[str, int] | None:
+    try:
+        with open(f'/proc/{pid}/stat', encoding='utf-8', errors='replace') as fh:
+            fields = fh.read().rsplit(')', 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return fields[0], int(fields[1])
+
+
+def alive(pid: int) -> bool:
+    stat = _stat(pid)
+    return stat is not None and stat[0] not in ('Z', 'X')
+
+
+LAUNCHERS = ['python -m', 'composed', 'ros2 run']
+
+
+@pytest.mark.parametrize('launcher', LAUNCHERS)
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
+                         ids=['SIGINT', 'SIGTERM', 'SIGKILL'])
+def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
+    env = child_env(spawn.env)
+    if launcher == 'ros2 run':
+        if not ros2_run_available():
+            pytest.skip('needs the ros2 command line with hop_ros in the ament index '
+                        '(source scripts/setup.sh on a machine with ros2cli)')
+    else:
+        # The `python -m` launcher even where ros2 exists: hide it from this run.
+        env['PATH'] = os.pathsep.join(p for p in env.get('PATH', '').split(os.pathsep)
+                                      if not os.path.exists(os.path.join(p, 'ros2')))
+    args = ['--hops', '5000', '--timeout', str(RUN_TIMEOUT)]
+    if launcher == 'composed':
+        args.append('--composed')
+    runner = spawn([sys.executable, '-m', 'hop_ros.suite', *args], name='suite', env=env)
+    assert wait_for_text(spawn, runner, '10/5000 apexes analysed', RUN_TIMEOUT), \
+        spawn.output(runner)
+    assert f', {launcher}' in spawn.output(runner)
+    run = descendants(runner.pid)
+    # Four nodes (and under `ros2 run` a wrapper each), or the one composed process.
+    assert len(run) == {'python -m': 4, 'composed': 1, 'ros2 run': 8}[launcher], run
+    os.kill(runner.pid, sig)
+    deadline = time.monotonic() + GONE_WITHIN
+    while any(alive(p) for p in run) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = sorted(p for p in run if alive(p))
+    assert not left, f'still running {GONE_WITHIN} s after {sig.name}: {left}'
+    assert runner.wait(timeout=60) == EXPECTED_EXIT[sig]
+    assert 'Traceback' not in spawn.output(runner)
