@@ -1,8 +1,9 @@
 """``bag info``: what a bag holds, in the layout of ``ros2 bag info``.
 
-Counts and times come from the MCAP files themselves (their summary, or the readable prefix of
-a truncated file when allowed), types and QoS from ``metadata.yaml``; a disagreement between the
-two is reported, since it means the bag was not closed cleanly.
+Types, counts and times come from the MCAP files themselves (their summary, or the readable
+part of a truncated file when allowed), and every chunk is read and its CRC checked, so a
+damaged chunk is named. ``metadata.yaml`` adds the distro; where it disagrees with the files
+(counts, types) or cannot be read, that is a warning line.
 """
 
 from __future__ import annotations
@@ -12,10 +13,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.reader import SeekingReader
-
 from hop_ros.bag.errors import BagError
-from hop_ros.bag.reader import PrefixScan, _describe, bag_files, check_file
+from hop_ros.bag.reader import bag_files, type_mismatches
+from hop_ros.bag.scan import FileScan, check_file, read_summary, summary_topics, verify_chunks
 
 
 @dataclass
@@ -42,30 +42,31 @@ class BagInfo:
 
 
 def _file_counts(path: Path, bag_dir: Path, allow_truncated: bool, warnings: list[str]):
-    """(start, end, {topic: (type, count)}) of one file."""
+    """(start, end, {topic: [type, count]}) of one file; its chunks are verified."""
+    recover = f'run "hop-ros bag recover {bag_dir}"'
     check = check_file(path)
     per: dict[str, list] = {}
     if check.complete:
-        with open(path, 'rb') as fh:
-            try:
-                summary = SeekingReader(fh).get_summary()
-            except Exception as exc:  # noqa: BLE001 - damaged summary is a user-facing error
-                raise BagError(f'{path}: damaged summary ({_describe(exc)}); '
-                               f'run "hop-ros bag recover {bag_dir}"') from None
+        try:
+            summary = read_summary(path)
+        except BagError as exc:
+            raise BagError(f'{exc}; {recover}') from None
         if summary is None or summary.statistics is None:
             raise BagError(f'{path}: no summary statistics (not written by a rosbag2 writer?)')
+        for schema, channel, count in summary_topics(summary):
+            entry = per.setdefault(channel.topic, [schema.name if schema else '', 0])
+            entry[1] += count
+        for damaged in verify_chunks(path, summary):
+            warnings.append(f'{damaged.describe(path)}: its messages cannot be read; {recover} '
+                            'to keep every intact chunk')
         stats = summary.statistics
-        for channel in summary.channels.values():
-            schema = summary.schemas.get(channel.schema_id)
-            per[channel.topic] = [schema.name if schema else '',
-                                  stats.channel_message_counts.get(channel.id, 0)]
         if stats.message_count == 0:
             return None, None, per
         return stats.message_start_time, stats.message_end_time, per
     if not allow_truncated:
-        raise BagError(f'{path}: {check.problem}; run "hop-ros bag recover {bag_dir}" '
-                       '(or pass --allow-truncated to inspect the readable prefix)')
-    scan = PrefixScan(path)
+        raise BagError(f'{path}: {check.problem}; {recover} '
+                       '(or pass --allow-truncated to inspect the readable part)')
+    scan = FileScan(path)
     start = end = None
     for schema, channel, message in scan.records():
         entry = per.setdefault(channel.topic, [schema.name, 0])
@@ -74,34 +75,40 @@ def _file_counts(path: Path, bag_dir: Path, allow_truncated: bool, warnings: lis
         end = message.log_time if end is None else max(end, message.log_time)
     warnings.append(f'{path.name}: {check.problem}; showing its readable prefix '
                     f'({scan.message_count} messages, {scan.good_bytes} bytes)')
+    if scan.summary_line():
+        warnings.append(scan.summary_line())
     return start, end, per
 
 
 def bag_info(path: str | os.PathLike, *, allow_truncated: bool = False) -> BagInfo:
-    bag_dir, files, meta = bag_files(path)
-    warnings: list[str] = []
+    """What a bag holds, from its files; metadata.yaml's disagreements become warnings."""
+    layout = bag_files(path)
+    warnings: list[str] = list(layout.warnings)
     topics: dict[str, TopicCount] = {}
-    if meta is not None:
-        for t in meta.topics:
-            topics[t.name] = TopicCount(t.name, t.type)
+    if layout.meta is not None:  # metadata.yaml's order, which is the recording order
+        for t in layout.meta.topics:
+            topics[t.name] = TopicCount(t.name, '')
     starts, ends = [], []
-    for f in files:
-        start, end, per = _file_counts(f, bag_dir, allow_truncated, warnings)
+    for f in layout.files:
+        start, end, per = _file_counts(f, layout.dir, allow_truncated, warnings)
         if start is not None:
             starts.append(start)
             ends.append(end)
         for name, (type_name, count) in per.items():
             entry = topics.setdefault(name, TopicCount(name, type_name))
+            entry.type = entry.type or type_name
             entry.count += count
-    if meta is not None:
-        for t in meta.topics:
-            actual = topics[t.name].count
-            if actual != t.message_count:
-                warnings.append(f'topic {t.name}: metadata.yaml says {t.message_count} messages, '
-                                f'the files hold {actual}')
-    return BagInfo(bag_dir, files, sum(f.stat().st_size for f in files),
+    if layout.meta is not None:
+        warnings += type_mismatches(layout, {t.name: t.type for t in topics.values()})
+        for t in layout.meta.topics:
+            entry = topics[t.name]
+            entry.type = entry.type or t.type  # a topic without messages has no schema
+            if entry.count != t.message_count:
+                warnings.append(f'topic {t.name}: metadata.yaml says {t.message_count} '
+                                f'messages, the files hold {entry.count}')
+    return BagInfo(layout.dir, layout.files, sum(f.stat().st_size for f in layout.files),
                    min(starts) if starts else 0, max(ends) if ends else 0,
-                   list(topics.values()), meta.ros_distro if meta else '', warnings)
+                   list(topics.values()), layout.distro, warnings)
 
 
 def _size(n: int) -> str:

@@ -1,9 +1,10 @@
 """``bag recover``: make a valid bag out of what a killed recorder left behind.
 
-Originals are never modified: a file without its footer is copied, chunk by chunk up to the
-first incomplete one, into ``<name>.recovered.mcap`` beside it (written by the same writer as
-every bag), and ``metadata.yaml`` is rebuilt to list the complete files (the previous one is kept
-as ``metadata.yaml.bak``, numbered if that exists).
+Originals are never modified: a file without its footer, or with a damaged chunk or summary,
+has every intact chunk copied into ``<name>.recovered.mcap`` beside it (written by the same
+writer as every bag; a damaged chunk is skipped and reading goes on at the next intact one),
+and ``metadata.yaml`` is rebuilt to list the complete files (the previous one is kept as
+``metadata.yaml.bak``, numbered if that exists).
 """
 
 from __future__ import annotations
@@ -14,11 +15,10 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.reader import SeekingReader
-
 from hop_ros.bag import metadata as md
 from hop_ros.bag.errors import BagError
-from hop_ros.bag.reader import PrefixScan, _describe, check_file, natural_key
+from hop_ros.bag.reader import file_metadata, natural_key
+from hop_ros.bag.scan import FileScan, check_file, read_summary, summary_topics, verify_chunks
 from hop_ros.bag.typesupport import MessageType, first_field_is_header
 from hop_ros.bag.writer import McapFileWriter
 
@@ -99,22 +99,17 @@ def _complete_file(path: Path, topics: _Topics) -> tuple[md.FileInfo | None, str
     the strict reader refuses (with the advice to run recover), so such a file is copied too.
     """
     try:
-        with open(path, 'rb') as fh:
-            summary = SeekingReader(fh).get_summary()
-    except Exception as exc:  # noqa: BLE001 - a damaged summary: copy the data section instead
-        return None, f'damaged summary ({_describe(exc)})'
+        summary = read_summary(path)
+    except BagError as exc:  # a damaged summary: copy the data section instead
+        return None, str(exc).split(': ', 1)[-1]
     if summary is None or summary.statistics is None:
         return None, 'no summary statistics'
+    damaged = verify_chunks(path, summary)
+    if damaged:
+        return None, '; '.join(d.describe(path) for d in damaged)
     stats = summary.statistics
-    scan = PrefixScan(path)
-    for _ in scan.records():
-        pass
-    if scan.problem or scan.message_count != stats.message_count:
-        return None, scan.problem or (f'summary says {stats.message_count} messages, its chunks '
-                                      f'hold {scan.message_count}')
-    for channel in summary.channels.values():
-        topics.add(channel, summary.schemas.get(channel.schema_id),
-                   stats.channel_message_counts.get(channel.id, 0))
+    for schema, channel, count in summary_topics(summary):
+        topics.add(channel, schema, count)
     return md.FileInfo(path.name, stats.message_start_time,
                        stats.message_end_time - stats.message_start_time,
                        stats.message_count), ''
@@ -130,8 +125,8 @@ def _recovered_name(source: Path) -> Path:
     return candidate
 
 
-def _copy_prefix(source: Path, topics: _Topics) -> tuple[md.FileInfo | None, PrefixScan]:
-    scan = PrefixScan(source)
+def _copy_readable(source: Path, topics: _Topics) -> tuple[md.FileInfo | None, FileScan]:
+    scan = FileScan(source)
     target = _recovered_name(source)
     writer: McapFileWriter | None = None
     counts: dict[int, int] = {}
@@ -179,9 +174,12 @@ def recover_bag(bag_dir: str | os.PathLike) -> RecoverReport:
                 files.append(info)
                 report.files.append(FileOutcome(source.name, source.name, info.message_count))
                 continue
-        info, scan = _copy_prefix(source, topics)
-        if scan.problem and scan.problem != problem:
+        info, scan = _copy_readable(source, topics)
+        if scan.problem and scan.problem not in problem:
             problem += f'; {scan.problem}'
+        lost = scan.summary_line()
+        if lost and lost not in problem:
+            problem += f'; {lost}'
         if info is not None:
             files.append(info)
         report.files.append(FileOutcome(source.name, info.path if info else '',
@@ -197,5 +195,20 @@ def recover_bag(bag_dir: str | os.PathLike) -> RecoverReport:
             n += 1
         shutil.copy2(old, backup)
         report.metadata_backup = backup.name
-    md.write_metadata(bag_dir, md.BagMetadata(topics=list(topics.by_name.values()), files=files))
+    md.write_metadata(bag_dir, md.BagMetadata(topics=list(topics.by_name.values()), files=files,
+                                              ros_distro=_original_distro(bag_dir, sources)))
     return report
+
+
+def _original_distro(bag_dir: Path, sources: list[Path]) -> str:
+    """The distro that recorded the bag: its metadata.yaml's, else a file's rosbag2 record."""
+    try:
+        return md.read_metadata(bag_dir).ros_distro
+    except BagError:
+        pass
+    for source in sources:
+        if check_file(source).complete:
+            meta = file_metadata(source)
+            if meta is not None and meta.ros_distro:
+                return meta.ros_distro
+    return md.ros_distro()

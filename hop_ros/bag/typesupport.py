@@ -164,3 +164,18 @@ def header_stamp_ns(data: bytes) -> int | None:
     fmt = '<iI' if data[1] & 1 else '>iI'
     sec, nanosec = struct.unpack_from(fmt, data, 4)
     return sec * 1_000_000_000 + nanosec
+
+
+def import_message_type(type_name: str):
+    """The installed Python class of ``type_name`` ('pkg/msg/Type'); BagError if there is none.
+
+    Importing the generated module needs no rclpy context, so the recorder, the player and the
+    tests share this one lookup.
+    """
+    pkg, name = split_type_name(type_name)
+    try:
+        module = __import__(f'{pkg}.msg', fromlist=[name])
+        return getattr(module, name)
+    except (ImportError, AttributeError):
+        raise BagError(f'message type {pkg}/msg/{name}: not installed (no Python module '
+                       f'{pkg}.msg with {name})') from None

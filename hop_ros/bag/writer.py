@@ -1,14 +1,17 @@
 """The one code path that writes bags: a rosbag2 directory of ``ros2``-profile MCAP files.
 
-Everything that writes (the recorder, the analysis node's apex log, ``bag recover``) goes through
-:class:`BagWriter` or, for a single file, :class:`McapFileWriter`.
+Everything that writes (the recorder, the analysis node's apex log through
+:mod:`hop_ros.bag.recording`, ``bag recover``) goes through :class:`BagWriter` or, for a single
+file, :class:`McapFileWriter`.
 
-Crash safety: a chunk is handed to the OS as soon as it is closed, and a chunk is closed when it
-reaches ``chunk_size`` bytes or when its first message is ``max_chunk_interval`` seconds old
-(checked on every write and on :meth:`BagWriter.poll`, which a recorder calls from a timer so an
-idle topic does not keep a chunk open). A SIGKILL therefore loses at most the open chunk; the
-file up to the last closed chunk stays readable and ``bag recover`` rebuilds its index.
-``metadata.yaml`` is written when the bag opens, on every split and on close.
+Crash safety: chunking is the mcap library's own (a chunk closes at ``chunk_size`` bytes); what
+only we add is the age rule: a chunk whose first message is ``max_chunk_interval`` seconds old is
+closed with ``Writer.flush()`` (checked on every write and on :meth:`BagWriter.poll`, which a
+recorder calls from a timer so an idle topic does not keep a chunk open). The file is written
+without a user-space buffer, so every closed chunk is in the OS's hands at once: a SIGKILL loses
+at most the open chunk, and ``bag recover`` rebuilds the index of the rest. ``metadata.yaml`` is
+written when the bag opens, on every split and on close; each file also carries rosbag2's
+``rosbag2`` metadata record (at its start and, complete, at its end).
 """
 
 from __future__ import annotations
@@ -32,10 +35,6 @@ COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE}
 DEFAULT_CHUNK_SIZE = 768 * 1024  # rosbag2's MCAP default
 LIBRARY = f'hop_ros/{__version__} (mcap-python)'
-# Bytes a Message record adds to its payload (opcode, length, channel, sequence, two times).
-_MESSAGE_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
-# Never let the mcap library close chunks by itself: we do it, so we know when it happens.
-_NEVER = 1 << 62
 
 
 def _check_options(compression: str, chunk_size: int, max_chunk_interval: float | None,
@@ -59,28 +58,58 @@ class _Channel:
     count: int = 0
 
 
+class _Unbuffered:
+    """The file as the mcap writer sees it: every write goes straight to the OS.
+
+    The mcap library wraps a raw file in a BufferedWriter, which would keep the tail of a closed
+    chunk in this process (lost on SIGKILL). It writes whole records, so unbuffered writes are
+    few: a chunk, its message indexes, a metadata record.
+    """
+
+    def __init__(self, raw) -> None:
+        self._raw = raw
+
+    def write(self, data) -> int:
+        view = memoryview(data)
+        while view:
+            view = view[self._raw.write(view):]
+        return len(data)
+
+    def tell(self) -> int:
+        return self._raw.tell()
+
+    def flush(self) -> None:
+        pass
+
+    def fileno(self) -> int:
+        return self._raw.fileno()
+
+    def close(self) -> None:
+        self._raw.close()
+
+
 class McapFileWriter:
     """One ``ros2``-profile MCAP file with ``ros2msg`` schemas and ``cdr`` channels."""
 
     def __init__(self, path: str | os.PathLike, *, compression: str = 'zstd',
                  chunk_size: int = DEFAULT_CHUNK_SIZE, max_chunk_interval: float | None = 1.0,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic,
+                 bag_metadata: Callable[[], md.BagMetadata] | None = None):
         _check_options(compression, chunk_size, max_chunk_interval, None, None)
         self.path = Path(path)
         try:
-            self._stream = open(self.path, 'xb')  # never overwrite an existing file
+            # Never overwrite an existing file; no user-space buffer (see _Unbuffered).
+            self._stream = _Unbuffered(open(self.path, 'xb', buffering=0))
         except FileExistsError:
             raise BagError(f'{self.path}: already exists (refusing to overwrite)') from None
         except OSError as exc:
             raise BagError(f'{self.path}: cannot create ({exc.strerror})') from None
-        self._mcap = Writer(self._stream, chunk_size=_NEVER,
+        self._mcap = Writer(self._stream, chunk_size=chunk_size,
                             compression=COMPRESSIONS[compression])
         self._mcap.start(profile=Profile.ROS2, library=LIBRARY)
-        self._stream.flush()  # a file killed before its first chunk still says what it is
-        self._chunk_size = chunk_size
         self._interval = max_chunk_interval
         self._clock = clock
-        self._pending = 0           # payload bytes in the open chunk
+        self._open_chunk = False    # the open chunk holds a message
         self._chunk_opened = 0.0    # clock() when the open chunk got its first message
         self._schemas: dict[str, int] = {}
         self.channels: dict[str, _Channel] = {}
@@ -88,6 +117,9 @@ class McapFileWriter:
         self.start_ns: int | None = None
         self.end_ns: int | None = None
         self.closed = False
+        # What the rosbag2 record says: the whole bag's metadata (a lone file's by default).
+        self._bag_metadata = bag_metadata or self._own_metadata
+        self._mcap.add_metadata(md.ROSBAG2_RECORD, md.rosbag2_record(self._bag_metadata()))
 
     def add_channel(self, topic: str, mtype: MessageType, qos_profiles: list[dict]) -> None:
         if topic in self.channels:
@@ -105,24 +137,27 @@ class McapFileWriter:
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
         channel = self.channels[topic]
-        if self._pending == 0:
-            self._chunk_opened = self._clock()
+        now = self._clock()
+        if not self._open_chunk:
+            self._chunk_opened = now
+        before = self._stream.tell()
         self._mcap.add_message(channel.id, log_time_ns, data, publish_time_ns, channel.count)
+        # The library closes a full chunk inside add_message (this message included): the
+        # file then grew, and the next message opens a new chunk.
+        self._open_chunk = self._stream.tell() == before
         channel.count += 1
         self.message_count += 1
         if self.start_ns is None or log_time_ns < self.start_ns:
             self.start_ns = log_time_ns
         if self.end_ns is None or log_time_ns > self.end_ns:
             self.end_ns = log_time_ns
-        self._pending += len(data) + _MESSAGE_OVERHEAD
-        if self._pending >= self._chunk_size or (
-                self._interval is not None
-                and self._clock() - self._chunk_opened >= self._interval):
+        if self._open_chunk and self._interval is not None and \
+                now - self._chunk_opened >= self._interval:
             self.flush()
 
     def poll(self) -> bool:
         """Close the open chunk if it is older than max_chunk_interval; True if one was closed."""
-        if self._pending and self._interval is not None and \
+        if self._open_chunk and self._interval is not None and \
                 self._clock() - self._chunk_opened >= self._interval:
             self.flush()
             return True
@@ -133,7 +168,7 @@ class McapFileWriter:
         if self.closed:
             return
         self._mcap.flush()
-        self._pending = 0
+        self._open_chunk = False
 
     @property
     def size(self) -> int:
@@ -146,13 +181,17 @@ class McapFileWriter:
         return md.FileInfo(self.path.name, start, (self.end_ns or start) - start,
                            self.message_count)
 
+    def _own_metadata(self) -> md.BagMetadata:
+        return md.BagMetadata(files=[self.file_info])
+
     def close(self) -> None:
         if self.closed:
             return
         self.closed = True
         try:
+            self._mcap.flush()  # the last chunk before the final rosbag2 record, as rosbag2
+            self._mcap.add_metadata(md.ROSBAG2_RECORD, md.rosbag2_record(self._bag_metadata()))
             self._mcap.finish()
-            self._stream.flush()
             os.fsync(self._stream.fileno())
         finally:
             self._stream.close()
@@ -254,7 +293,8 @@ class BagWriter:
 
     def _open_file(self) -> McapFileWriter:
         index = len(self._done_files)
-        writer = McapFileWriter(self.path / f'{self.path.name}_{index}.mcap', **self._file_options)
+        writer = McapFileWriter(self.path / f'{self.path.name}_{index}.mcap',
+                                bag_metadata=self.metadata, **self._file_options)
         for name, (info, mtype) in self._topics.items():
             writer.add_channel(name, mtype, info.offered_qos_profiles)
         return writer
@@ -268,8 +308,10 @@ class BagWriter:
 
     def metadata(self) -> md.BagMetadata:
         files = list(self._done_files)
-        if not self._file.closed or not files or files[-1].path != self._file.path.name:
-            files.append(self._file.file_info)
+        current = getattr(self, '_file', None)  # None while the first file is being opened
+        if current is not None and (not current.closed or not files
+                                    or files[-1].path != current.path.name):
+            files.append(current.file_info)
         return md.BagMetadata(topics=[info for info, _ in self._topics.values()], files=files)
 
     def _write_metadata(self) -> None:

@@ -84,8 +84,9 @@ def test_missing_bag_and_bad_metadata(tmp_path):
         list(read_bag(tmp_path / 'empty'))
     write_test_bag(tmp_path / 'b', n=5)
     (tmp_path / 'b' / 'metadata.yaml').write_text('rosbag2_bagfile_information: [1, 2')
-    with pytest.raises(BagError, match='metadata.yaml: not readable YAML'):
-        list(read_bag(tmp_path / 'b'))
+    # An unreadable metadata.yaml no longer hides the intact files: a warning, not an error.
+    assert len(list(read_bag(tmp_path / 'b'))) == 5 + 3
+    assert any('metadata.yaml: not readable YAML' in w for w in bag_info(tmp_path / 'b').warnings)
 
 
 def test_cli_info_ok_and_errors_exit_2_without_traceback(bag):
@@ -162,8 +163,9 @@ def test_recover_copies_a_file_with_a_footer_but_a_damaged_chunk_or_summary(bag,
     got = {}
     for m in read_bag(path):                                   # strict read now succeeds
         got.setdefault(m.topic, []).append(m.data)
-    for topic, msgs in got.items():
-        assert msgs == written[topic][:len(msgs)]
+    for topic, msgs in got.items():                           # in order; only a damaged
+        rest = iter(written[topic])                            # chunk's messages are missing
+        assert all(any(m == w for w in rest) for m in msgs)
     total = sum(len(v) for v in written.values())
     assert 0 < report.message_count <= total
     if damage == 'summary':                                    # every chunk was intact
