@@ -163,8 +163,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_reproduce)
 
     suite.register(sub)
-    bag_cli.register(sub)
+    bag_cli.register(sub, play=_player_main, record=_recorder_main)
     return parser
+
+
+def _player_main(argv) -> int:
+    from hop_ros.nodes.player import main
+    return main(argv)
+
+
+def _recorder_main(argv) -> int:
+    from hop_ros.nodes.recorder import main
+    return main(argv)
 
 
 def main(argv: list[str] | None = None) -> int:

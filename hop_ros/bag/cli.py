@@ -1,8 +1,11 @@
-"""``hop-ros bag …``: info, recover, and play/record shortcuts to the player and recorder nodes.
+"""``hop-ros bag …``: info and recover, plus play/record handed to the player and recorder.
 
 :func:`register` adds the ``bag`` command to the project CLI's subparsers; every handler is
 stored as ``func`` and returns the exit status (0 ok, 2 for a bad bag or option, printed as one
-line, never a traceback). ``python -m hop_ros.bag.cli …`` runs the same commands standalone.
+line, never a traceback). The nodes are a layer above this package: the caller passes their
+``main(argv)`` functions in (``hop_ros.cli`` does), and every argument after ``play``/``record``
+goes to them untouched, options and ``--help`` included. ``python -m hop_ros.bag.cli …`` runs
+info and recover standalone.
 """
 
 from __future__ import annotations
@@ -38,18 +41,21 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
-def _play(args: argparse.Namespace) -> int:
-    from hop_ros.nodes.player import main as player_main
-    return player_main(['player', *args.args])
+NodeMain = Callable[[Sequence[str]], int]
+# A prefix no argument starts with: the pass-through verbs see every option as a plain word,
+# so `bag record -o DIR --help` reaches the recorder instead of argparse.
+_NO_OPTIONS = '\x00'
 
 
-def _record(args: argparse.Namespace) -> int:
-    from hop_ros.nodes.recorder import main as recorder_main
-    return recorder_main(['recorder', *args.args])
+def _pass_through(verbs, name: str, main: NodeMain, help_text: str) -> None:
+    verb = verbs.add_parser(name, help=help_text, add_help=False, prefix_chars=_NO_OPTIONS)
+    verb.add_argument('args', nargs=argparse.REMAINDER)
+    verb.set_defaults(func=_guard(lambda args: main([name, *args.args])))
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    """Add ``bag info|recover|play|record`` to an argparse subparsers object."""
+def register(subparsers, *, play: NodeMain | None = None,
+             record: NodeMain | None = None) -> argparse.ArgumentParser:
+    """Add ``bag info|recover`` (and ``play``/``record`` when their node mains are given)."""
     bag = subparsers.add_parser('bag', help='inspect, recover, play and record rosbag2 MCAP bags',
                                 description='rosbag2-compatible MCAP bags')
     verbs = bag.add_subparsers(dest='bag_command', metavar='COMMAND', required=True)
@@ -65,14 +71,10 @@ def register(subparsers) -> argparse.ArgumentParser:
                     'original files are never modified.')
     recover.add_argument('bag', metavar='DIR', help='bag directory')
     recover.set_defaults(func=_guard(_recover))
-    play = verbs.add_parser('play', help='replay a bag (same arguments as the player node)',
-                            add_help=False)
-    play.add_argument('args', nargs=argparse.REMAINDER)
-    play.set_defaults(func=_guard(_play))
-    record = verbs.add_parser('record', help='record topics (same arguments as the recorder node)',
-                              add_help=False)
-    record.add_argument('args', nargs=argparse.REMAINDER)
-    record.set_defaults(func=_guard(_record))
+    if play is not None:
+        _pass_through(verbs, 'play', play, 'replay a bag (the player node\'s arguments)')
+    if record is not None:
+        _pass_through(verbs, 'record', record, 'record topics (the recorder node\'s arguments)')
     return bag
 
 

@@ -1,7 +1,10 @@
 """player: replay a bag's topics onto the graph, paced by their recorded (log) times.
 
 Each topic is offered with the QoS its publishers offered when it was recorded (as rosbag2 does:
-the recorded profile if all publishers agreed, else the default). With ``clock`` > 0 the player
+the recorded profile if all publishers agreed, else the default), typed by the schema stored in
+the bag's files. A reliable topic keeps every sample until each subscriber has it (KEEP_ALL
+history, unless ``qos_depth`` is set): a subscriber slower than the replay slows the replay
+instead of losing messages. A damaged chunk is skipped with one warning. With ``clock`` > 0 the player
 publishes ``/clock`` at that rate with the playback time (the bag's log time), so nodes with
 ``use_sim_time`` follow the bag; a recorded ``/clock`` topic is then not replayed, so there is
 one time source. The bytes published are the recorded CDR bytes, never re-serialized.
@@ -21,37 +24,25 @@ import rclpy
 from rcl_interfaces.msg import ParameterType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile
 
 from hop_ros.bag.errors import BagError
+from hop_ros.bag.metadata import replay_qos
 from hop_ros.bag.reader import TopicSpec, bag_topics, read_bag
-from hop_ros.interfaces import CLOCK_TOPIC
-from hop_ros.nodes.common import descriptor, flush
-from hop_ros.nodes.recorder import import_message_type
+from hop_ros.bag.typesupport import import_message_type
+from hop_ros.interfaces import CLOCK_TOPIC, PLAYER
+from hop_ros.nodes.common import descriptor, flush, profile
 
-# DDS discovery does not carry a writer's history depth (recorded offers say depth 0): then a
-# deep history, so a replay faster than live does not overrun a slow reliable subscriber.
-UNKNOWN_DEPTH = 1000
-_COMPAT_KEYS = ('reliability', 'durability', 'deadline', 'liveliness', 'liveliness_lease_duration')
+# A KEEP_ALL writer refuses a sample while its history is full of unacknowledged ones: wait
+# this long, then offer it again (the subscriber is catching up).
+BACKPRESSURE_WAIT = 0.0005
 
 
-def qos_from_offers(offers: list[dict], depth_override: int = 0) -> QoSProfile:
-    """rosbag2's choice: the recorded profile if all offers agree on compatibility, else default."""
-    qos = QoSProfile(depth=10)
-    if offers and all(all(o.get(k) == offers[0].get(k) for k in _COMPAT_KEYS) for o in offers):
-        first = offers[0]
-        keep_all = first.get('history') == 'keep_all'
-        qos = QoSProfile(
-            history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
-            depth=int(first.get('depth') or 0) or UNKNOWN_DEPTH,
-            reliability=(ReliabilityPolicy.BEST_EFFORT if first.get('reliability') == 'best_effort'
-                         else ReliabilityPolicy.RELIABLE),
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL
-                        if first.get('durability') == 'transient_local'
-                        else DurabilityPolicy.VOLATILE))
-    if depth_override:
-        qos.history = HistoryPolicy.KEEP_LAST
-        qos.depth = depth_override
+def publisher_qos(offers: list[dict], depth: int = 0) -> QoSProfile:
+    """The profile a replayed topic is offered with: as recorded, lossless when reliable."""
+    qos = profile(replay_qos(offers, depth))
+    if qos.reliability.name == 'RELIABLE' and not depth:
+        qos.history = HistoryPolicy.KEEP_ALL
     return qos
 
 
@@ -59,7 +50,7 @@ class Player(Node):
     """Publishes a bag's messages at their recorded pace (times ``rate``)."""
 
     def __init__(self, **kwargs):
-        super().__init__('player', **kwargs)
+        super().__init__(PLAYER, **kwargs)
         self._declare()
         p = {n: self.get_parameter(n).value for n in (
             'bag', 'rate', 'loop', 'topics', 'start_offset', 'clock', 'delay',
@@ -69,13 +60,15 @@ class Player(Node):
         self.p = p
         wanted = [t for t in (p['topics'] or []) if t]
         self._wanted = {self.resolve_topic_name(t) for t in wanted} or None
-        specs = bag_topics(p['bag'], allow_truncated=p['allow_truncated'])
+        specs = bag_topics(p['bag'], allow_truncated=p['allow_truncated'],
+                           warn=self.get_logger().warning)
         if self._wanted:
             unknown = sorted(self._wanted - {s.name for s in specs})
             if unknown:
                 raise BagError(f'topics {", ".join(unknown)}: not in bag {p["bag"]} (it has '
                                f'{", ".join(s.name for s in specs)})')
         self._pubs: dict[str, object] = {}
+        self._warned: set[str] = set()
         for spec in specs:
             if self._wanted is not None and spec.name not in self._wanted:
                 continue
@@ -115,11 +108,10 @@ class Player(Node):
     def _add_publisher(self, spec: TopicSpec) -> None:
         try:
             msg_type = import_message_type(spec.type_name)
-        except (ImportError, AttributeError, ValueError):
-            self.get_logger().warning(f'{spec.name}: type {spec.type_name!r} is not installed; '
-                                      'not replayed')
+        except BagError as exc:
+            self.get_logger().warning(f'{spec.name}: {exc}; not replayed')
             return
-        qos = qos_from_offers(spec.offered_qos_profiles, self.p['qos_depth'])
+        qos = publisher_qos(spec.offered_qos_profiles, self.p['qos_depth'])
         self._pubs[spec.name] = self.create_publisher(msg_type, spec.name, qos)
 
     # -- playback ------------------------------------------------------------------------------
@@ -151,8 +143,10 @@ class Player(Node):
         rate = self.p['rate']
         clock_period = 1.0 / self.p['clock'] if self.p['clock'] > 0 else None
         topics = list(self._pubs)
+        # A damaged chunk is reported once per bag, not once per loop.
         messages = read_bag(self.p['bag'], topics=topics,
-                            allow_truncated=self.p['allow_truncated'])
+                            allow_truncated=self.p['allow_truncated'],
+                            skip_damaged=self._warn_once)
         start_ns = None
         first_ns = None
         wall0 = 0.0
@@ -186,9 +180,27 @@ class Player(Node):
             if clock_period is not None:
                 # The clock never runs behind a message it is about to carry.
                 self._publish_clock(msg.log_time_ns)
-            self._pubs[msg.topic].publish(msg.data)
+            self._publish(self._pubs[msg.topic], msg.data)
             sent += 1
         return sent
+
+    def _warn_once(self, text: str) -> None:
+        if text not in self._warned:
+            self._warned.add(text)
+            self.get_logger().warning(text)
+
+    @staticmethod
+    def _publish(pub, data: bytes) -> None:
+        from rclpy.subscription import RCLError  # the C extension's error, re-exported there
+        while True:
+            try:
+                pub.publish(data)
+                return
+            except RCLError:
+                # Backpressure of a KEEP_ALL writer, not a failure: offer it again shortly.
+                if not rclpy.ok():
+                    return
+                time.sleep(BACKPRESSURE_WAIT)
 
     def finish(self, timeout: float = 5.0) -> None:
         """Give reliable subscribers the chance to receive the last messages (bounded in total)."""

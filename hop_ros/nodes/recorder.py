@@ -1,11 +1,20 @@
 """recorder: record topics of the live graph into a rosbag2 MCAP bag.
 
-Subscriptions are raw (the CDR bytes are written as received, never deserialized) and run on
-the EventsExecutor, the fastest way for a Python subscriber to drain DDS here. Topics are
-discovered from the graph every ``discovery_period`` seconds, so publishers may start after the
-recorder. Subscription QoS is adapted to the publishers' offers the way rosbag2 does it
-(reliable only if every publisher is, transient-local only if every publisher is); the offers
-are stored in the bag so the player can offer the same.
+Like rosbag2, the recorder takes each topic with the QoS its writers offer, and more strictly:
+
+- A topic is subscribed only once a *writer* is on the graph, with that writer's offered
+  durability and reliability (a topic seen through its readers alone says nothing about what
+  is offered: rosbag2#967). So a TRANSIENT_LOCAL writer's history, everything it published
+  before the recorder matched it, is recorded.
+- Every writer gets a reader that matches its offer exactly: a durable writer that appears
+  after a volatile one (so after a volatile subscription was made) gets a durable
+  subscription of its own. Writers can then reach the recorder through two readers; each
+  message is recorded once, by its writer's GID and sequence number (rclpy's MessageInfo).
+
+Readers are held by a hidden helper node that no executor spins: a timer of this node drains
+them (``take_message``, which gives MessageInfo; the EventsExecutor this node runs on cannot).
+The CDR bytes are written as received, never deserialized, through
+:class:`hop_ros.bag.recording.Recording` (absolute topic names, DDS reception time as log time).
 
 SIGINT/SIGTERM only set a flag (our own handlers, not rclpy's): a signal never interrupts a
 write half-way, and the bag is finished (last chunk, index, metadata.yaml) before exit.
@@ -18,67 +27,111 @@ write half-way, and the bag is finished (last chunk, index, metadata.yaml) befor
 from __future__ import annotations
 
 import argparse
+import bisect
 import fnmatch
+import os
 import signal
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 from rcl_interfaces.msg import ParameterType
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from hop_ros.bag import metadata as md
 from hop_ros.bag.errors import BagError
-from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
-from hop_ros.interfaces import SUITE_TOPICS
+from hop_ros.bag.recording import Recording, absolute_topic
+from hop_ros.bag.typesupport import import_message_type
+from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
+from hop_ros.interfaces import RECORDER, SUITE_TOPICS
 from hop_ros.nodes.common import declare_string, descriptor
 
 QOS_HISTORIES = ('keep_all', 'keep_last')
-
-_NS_PER_S = 1_000_000_000
-# rmw's infinite duration (sec 9223372036, nsec 854775807) as one integer of nanoseconds.
-_INFINITE_NS = md.INFINITE['sec'] * _NS_PER_S + md.INFINITE['nsec']
-
-
-def _duration_dict(duration) -> dict:
-    ns = int(duration.nanoseconds)
-    if ns <= 0 or ns >= _INFINITE_NS:
-        return dict(md.INFINITE)
-    return {'sec': ns // _NS_PER_S, 'nsec': ns % _NS_PER_S}
+_GLOB = '*?['
+# A drain pass takes at most this many messages from one reader, so the timers stay on time.
+_DRAIN_BATCH = 5000
 
 
-def qos_to_dict(qos: QoSProfile) -> dict:
-    """An offered QoS profile in rosbag2's metadata form."""
-    return {
-        'history': qos.history.name.lower(),
-        'depth': int(qos.depth),
-        'reliability': qos.reliability.name.lower(),
-        'durability': qos.durability.name.lower(),
-        'deadline': _duration_dict(qos.deadline),
-        'lifespan': _duration_dict(qos.lifespan),
-        'liveliness': qos.liveliness.name.lower(),
-        'liveliness_lease_duration': _duration_dict(qos.liveliness_lease_duration),
-        'avoid_ros_namespace_conventions': bool(qos.avoid_ros_namespace_conventions),
-    }
+def _check_topic(pattern: str, namespace: str) -> str:
+    """The absolute form of a topic name or glob; BagError naming it if it is not valid."""
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+    topic = absolute_topic(pattern, namespace)
+    probe = ''.join('x' if c in _GLOB + ']' else c for c in topic)
+    try:
+        validate_full_topic_name(probe)
+    except InvalidTopicNameException as exc:
+        reason = str(exc).splitlines()[0].removeprefix('Invalid topic name: ')
+        raise BagError(f'topic {pattern!r}: not a valid ROS topic name ({reason})') from None
+    return topic
 
 
-def import_message_type(type_name: str):
-    pkg, kind, name = type_name.split('/')
-    module = __import__(f'{pkg}.{kind}', fromlist=[name])
-    return getattr(module, name)
+class _Seen:
+    """Sequence numbers already recorded from one writer, as sorted [lo, hi] intervals.
+
+    Each reader delivers a writer's samples in order, so the set stays one interval per
+    reader-and-gap; old gaps are merged away beyond _MAX intervals (their samples are long
+    gone from any writer history that could replay them).
+    """
+
+    _MAX = 64
+
+    def __init__(self) -> None:
+        self.lo: list[int] = []
+        self.hi: list[int] = []
+
+    def add(self, seq: int) -> bool:
+        """Record ``seq``; False if it was recorded before."""
+        lo, hi = self.lo, self.hi
+        if hi and hi[-1] + 1 == seq:      # the common case: the next one
+            hi[-1] = seq
+            return True
+        i = bisect.bisect_right(lo, seq) - 1
+        if i >= 0 and seq <= hi[i]:
+            return False
+        if i >= 0 and hi[i] + 1 == seq:
+            hi[i] = seq
+        elif i + 1 < len(lo) and lo[i + 1] == seq + 1:
+            lo[i + 1] = seq
+            i += 1
+        else:
+            lo.insert(i + 1, seq)
+            hi.insert(i + 1, seq)
+            i += 1
+        if i + 1 < len(lo) and hi[i] + 1 >= lo[i + 1]:   # close a gap
+            hi[i] = hi.pop(i + 1)
+            lo.pop(i + 1)
+        if i > 0 and hi[i - 1] + 1 >= lo[i]:
+            hi[i - 1] = hi.pop(i)
+            lo.pop(i)
+        if len(lo) > self._MAX:
+            hi[0] = hi.pop(1)
+            lo.pop(1)
+        return True
+
+
+@dataclass
+class _Topic:
+    name: str
+    type_name: str
+    msg_type: object = None
+    readers: dict = field(default_factory=dict)    # (durable, reliable) -> Subscription
+    seen: dict = field(default_factory=dict)       # writer gid -> _Seen
+    ignored: bool = False
 
 
 class Recorder(Node):
-    """Subscribes (raw) to the chosen topics and writes every message into one BagWriter."""
+    """Subscribes (raw) to the chosen topics and writes every message into one bag."""
 
     def __init__(self, **kwargs):
-        super().__init__('recorder', **kwargs)
+        super().__init__(RECORDER, **kwargs)
         self._declare()
         p = self._params()
-        self._patterns = [self.resolve_topic_name(t) if not any(c in t for c in '*?[')
-                          else ('/' + t if not t.startswith('/') else t)
+        # Checked before anything is created: a bad name leaves no bag directory behind.
+        self._patterns = [_check_topic(t, self.get_namespace())
                           for t in (p['topics'] or SUITE_TOPICS)]
         self._depth = p['qos_depth']
         self._keep_all = p['qos_history'] == 'keep_all'
@@ -88,16 +141,24 @@ class Recorder(Node):
         self.done = Future()
         self.exit_status = 0
         output = p['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
-        self.writer = BagWriter(
+        self.recording = Recording(
             output, compression=p['compression'], chunk_size=p['chunk_size'],
             max_chunk_interval=p['max_chunk_interval'],
             split_size=p['split_size'] or None, split_duration=p['split_duration'] or None)
-        self._subscriptions_by_topic: dict[str, object] = {}
+        self.writer = self.recording.writer
+        # Holds the readers; never added to an executor (see the module docstring). Hidden
+        # (leading underscore) and unique, so a second recorder in the namespace is fine.
+        self._readers_node = Node(f'_{self.get_name()}_readers_{os.getpid()}',
+                                  namespace=self.get_namespace(), context=self.context,
+                                  start_parameter_services=False,
+                                  enable_rosout=False)
+        self._topics: dict[str, _Topic] = {}
         self.get_logger().info(f'recording into {self.writer.path} '
                                f'(topics: {", ".join(self._patterns)})')
         self._discover()
         self.create_timer(p['discovery_period'], self._discover)
-        # Chunks of an idle topic still close on time; the same tick notices a stop request.
+        self.create_timer(p['poll_period'], self._drain)
+        # Chunks of an idle topic still close on time.
         self.create_timer(min(0.1, p['max_chunk_interval'] / 4), self._tick)
 
     # -- parameters ----------------------------------------------------------------------------
@@ -121,7 +182,9 @@ class Recorder(Node):
         self.declare_parameter('split_duration', 0.0, desc(
             'start a new file after this many seconds (0 = never)', floats=(0.0, 1e9)))
         self.declare_parameter('discovery_period', 0.25, desc(
-            'look for new topics this often [s]', floats=(0.01, 60.0)))
+            'look for new topics and writers this often [s]', floats=(0.01, 60.0)))
+        self.declare_parameter('poll_period', 0.005, desc(
+            'take what the readers hold this often [s]', floats=(0.0005, 1.0)))
         self.declare_parameter('stop_drain', 0.3, desc(
             'on SIGINT/SIGTERM, keep writing what already arrived for this long [s]',
             floats=(0.0, 10.0)))
@@ -138,8 +201,8 @@ class Recorder(Node):
 
     def _params(self) -> dict:
         names = ('topics', 'output', 'compression', 'chunk_size', 'max_chunk_interval',
-                 'split_size', 'split_duration', 'discovery_period', 'qos_depth', 'stop_drain',
-                 'qos_history')
+                 'split_size', 'split_duration', 'discovery_period', 'poll_period', 'qos_depth',
+                 'stop_drain', 'qos_history')
         p = {n: self.get_parameter(n).value for n in names}
         p['topics'] = [t for t in (p['topics'] or []) if t]
         if p['split_size'] and p['split_size'] < p['chunk_size']:
@@ -153,51 +216,88 @@ class Recorder(Node):
         return any(fnmatch.fnmatchcase(topic, pat) for pat in self._patterns)
 
     def _discover(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self._subscriptions_by_topic or not self._wanted(topic):
+        for name, types in self.get_topic_names_and_types():
+            if not self._wanted(name):
                 continue
-            if len(types) != 1:
-                self.get_logger().warning(f'{topic}: {len(types)} types on the graph '
-                                          f'({", ".join(types)}); not recorded')
-                self._subscriptions_by_topic[topic] = None
+            topic = self._topics.get(name)
+            if topic is None:
+                if len(types) != 1:
+                    self.get_logger().warning(f'{name}: {len(types)} types on the graph '
+                                              f'({", ".join(types)}); not recorded')
+                    self._topics[name] = _Topic(name, '', ignored=True)
+                    continue
+                topic = _Topic(name, types[0])
+            if topic.ignored:
                 continue
-            offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
-            if not offers:
-                continue  # only subscribers so far: nothing to record yet
-            self._subscribe(topic, types[0], offers)
+            # Writers only: a topic known through its readers alone has no offer to follow.
+            writers = [w.qos_profile for w in self.get_publishers_info_by_topic(name)]
+            if writers:
+                self._topics[name] = topic
+                self._follow(topic, writers)
 
-    def _subscribe(self, topic: str, type_name: str, offers: list[QoSProfile]) -> None:
-        try:
-            msg_type = import_message_type(type_name)
-            self.writer.add_topic(topic, type_name, [qos_to_dict(q) for q in offers])
-        except (BagError, ImportError, AttributeError, ValueError) as exc:
-            self.get_logger().error(f'{topic}: cannot record type {type_name} ({exc})')
-            self._subscriptions_by_topic[topic] = None
-            return
-        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offers)
-        latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
-        qos = QoSProfile(
-            history=HistoryPolicy.KEEP_ALL if self._keep_all and reliable
-            else HistoryPolicy.KEEP_LAST, depth=self._depth,
-            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-        write = self.writer.write
-
-        now = time.time_ns
-
-        def on_message(data: bytes) -> None:
-            if self.done.done():
-                return
-            # Receive time is taken here: EventsExecutor fails ("null argument to internal
-            # routine") on raw subscriptions whose callback asks for the MessageInfo.
+    def _follow(self, topic: _Topic, offers: list[QoSProfile]) -> None:
+        """Give every offer (durability, reliability) a reader that matches it exactly."""
+        if topic.msg_type is None:
             try:
-                write(topic, data, now())
-            except OSError as exc:
-                self._write_failed(exc)
+                topic.msg_type = import_message_type(topic.type_name)
+                self.writer.add_topic(topic.name, topic.type_name,
+                                      [md.offered_qos_dict(q) for q in offers])
+            except BagError as exc:
+                self.get_logger().error(f'{topic.name}: cannot record type {topic.type_name} '
+                                        f'({exc})')
+                topic.ignored = True
+                return
+        for key in sorted({(q.durability == DurabilityPolicy.TRANSIENT_LOCAL,
+                            q.reliability == ReliabilityPolicy.RELIABLE) for q in offers}):
+            if key in topic.readers:
+                continue
+            durable, reliable = key
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_ALL if self._keep_all and reliable
+                else HistoryPolicy.KEEP_LAST, depth=self._depth,
+                reliability=ReliabilityPolicy.RELIABLE if reliable
+                else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
+                else DurabilityPolicy.VOLATILE)
+            topic.readers[key] = self._readers_node.create_subscription(
+                topic.msg_type, topic.name, _never_called, qos, raw=True)
+            self.get_logger().info(
+                f'subscribed to {topic.name} [{topic.type_name}] '
+                f'({"transient_local" if durable else "volatile"}, '
+                f'{"reliable" if reliable else "best_effort"})')
 
-        self._subscriptions_by_topic[topic] = self.create_subscription(
-            msg_type, topic, on_message, qos, raw=True)
-        self.get_logger().info(f'subscribed to {topic} [{type_name}]')
+    # -- messages ------------------------------------------------------------------------------
+
+    def _drain(self) -> None:
+        """Write what every reader holds; a writer's sample that came twice is written once."""
+        if self.done.done():
+            return
+        write = self.recording.write
+        try:
+            for topic in self._topics.values():
+                for reader in topic.readers.values():
+                    for _ in range(_DRAIN_BATCH):
+                        with reader.handle:
+                            taken = reader.handle.take_message(reader.msg_type, True)
+                        if taken is None:
+                            break
+                        data, info = taken
+                        if self._first_time(topic, info):
+                            write(topic.name, data, info)
+        except OSError as exc:
+            self._write_failed(exc)
+
+    @staticmethod
+    def _first_time(topic: _Topic, info: dict) -> bool:
+        gid = info.get('publisher_gid')
+        seq = info.get('publication_sequence_number')
+        if not gid or seq is None:
+            return True  # an RMW that does not say: nothing to match on
+        key = bytes(gid['data'])
+        seen = topic.seen.get(key)
+        if seen is None:
+            seen = topic.seen[key] = _Seen()
+        return seen.add(int(seq))
 
     # -- lifecycle -----------------------------------------------------------------------------
 
@@ -211,6 +311,8 @@ class Recorder(Node):
 
     def _write_failed(self, exc: OSError) -> None:
         """Disk full, file gone, ...: stop recording, keep what is written, exit non-zero."""
+        if self.done.done():
+            return
         self.get_logger().error(f'cannot write {self.writer.path}: {exc.strerror or exc}; '
                                 f'stopping (the bag keeps what was written before)')
         self.exit_status = 1
@@ -220,8 +322,8 @@ class Recorder(Node):
         """After the stop signal: messages DDS already delivered are still written.
 
         A second SIGINT/SIGTERM meanwhile is ignored (as during run_node's teardown, which
-        follows): the default handlers would raise inside a write callback (a half-written
-        chunk) or, for SIGTERM, end the process with the bag unfinished.
+        follows): the default handlers would raise inside a write (a half-written chunk) or,
+        for SIGTERM, end the process with the bag unfinished.
         """
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
@@ -229,7 +331,9 @@ class Recorder(Node):
 
     def destroy_node(self) -> None:
         # A bag is only complete (summary, metadata.yaml) once closed.
+        self._drain()
         self.close_bag()
+        self._readers_node.destroy_node()
         super().destroy_node()
 
     def close_bag(self) -> None:
@@ -245,6 +349,10 @@ class Recorder(Node):
             counts = ', '.join(f'{t}: {n}' for t, n in self.writer.counts().items())
             self.get_logger().info(f'closed {self.writer.path}: {self.writer.message_count} '
                                    f'messages ({counts or "no topics"})')
+
+
+def _never_called(_data) -> None:
+    """The readers' callback: their node is never spun, the recorder takes from them."""
 
 
 def _parse_cli(argv: Sequence[str]) -> list:
@@ -274,7 +382,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     def options(rest):
         return {'parameter_overrides': _parse_cli(rest)}, 'events'
 
-    return run_node(Recorder, argv, name='recorder', options=options)
+    return run_node(Recorder, argv, name=RECORDER, options=options)
 
 
 if __name__ == '__main__':

@@ -20,7 +20,7 @@ from _waiting import wait_for  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
 from hop_ros.bag.reader import read_bag  # noqa: E402
 from hop_ros.bag.recover import recover_bag  # noqa: E402
-from hop_ros.nodes.recorder import import_message_type  # noqa: E402
+from hop_ros.bag.typesupport import import_message_type  # noqa: E402
 
 LATCHED = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
