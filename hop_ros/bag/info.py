@@ -76,7 +76,7 @@ def _file_counts(path: Path, bag_dir: Path, allow_truncated: bool, warnings: lis
     warnings.append(f'{path.name}: {check.problem}; showing its readable prefix '
                     f'({scan.message_count} messages, {scan.good_bytes} bytes)')
     if scan.summary_line():
-        warnings.append(scan.summary_line())
+        warnings.append(f'{path.name}: {scan.summary_line()}')
     return start, end, per
 
 

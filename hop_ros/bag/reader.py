@@ -178,7 +178,7 @@ def _iter_files(checks: list[FileCheck], topics: list[str] | None, skip_damaged:
                 yield BagMessage(channel.topic, schema.name, message.data, message.log_time,
                                  message.publish_time, schema, decoder)
         if scan.summary_line() and skip_damaged is not None:
-            skip_damaged(f'{scan.summary_line()}; skipped')
+            skip_damaged(f'{check.path.name}: {scan.summary_line()}; skipped')
 
 
 def _complete_file(path: Path, topics: list[str] | None, decoder: Decoder,
@@ -227,8 +227,8 @@ def _scanned(path: Path, topics: list[str] | None, decoder: Decoder,
             yield BagMessage(channel.topic, schema.name, message.data, message.log_time,
                              message.publish_time, schema, decoder)
     if skip_damaged is not None and (scan.summary_line() or scan.problem):
-        skip_damaged('; '.join(x for x in (f'{path.name}: {scan.problem}' if scan.problem
-                                           else '', scan.summary_line()) if x) + '; skipped')
+        lost = '; '.join(x for x in (scan.problem, scan.summary_line()) if x)
+        skip_damaged(f'{path.name}: {lost}; skipped')
 
 
 # --- topics ------------------------------------------------------------------------------------

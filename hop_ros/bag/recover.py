@@ -106,7 +106,7 @@ def _complete_file(path: Path, topics: _Topics) -> tuple[md.FileInfo | None, str
         return None, 'no summary statistics'
     damaged = verify_chunks(path, summary)
     if damaged:
-        return None, '; '.join(d.describe(path) for d in damaged)
+        return None, '; '.join(d.text() for d in damaged)
     stats = summary.statistics
     for schema, channel, count in summary_topics(summary):
         topics.add(channel, schema, count)

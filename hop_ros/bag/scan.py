@@ -109,10 +109,12 @@ class DamagedChunk:
     offset: int             # byte where it starts
     problem: str
 
-    def describe(self, path: Path, full: bool = False) -> str:
+    def text(self) -> str:
         of = f' of {self.total}' if self.total else ''
-        return (f'{path if full else path.name}: chunk {self.number}{of} (byte {self.offset}) is damaged '
-                f'({self.problem})')
+        return f'chunk {self.number}{of} (byte {self.offset}) is damaged ({self.problem})'
+
+    def describe(self, path: Path, full: bool = False) -> str:
+        return f'{path if full else path.name}: {self.text()}'
 
 
 def _chunk_at(fh, offset: int, length: int | None = None) -> Chunk:
@@ -296,8 +298,8 @@ class FileScan:
                 yield schema, channel, record
 
     def summary_line(self) -> str:
-        """One line on what was lost ('' if nothing)."""
-        parts = [d.describe(self.path) for d in self.damaged]
+        """One line on what was lost ('' if nothing), without the file's name."""
+        parts = [d.text() for d in self.damaged]
         if self.skipped_unknown_channel:
             parts.append(f'{self.skipped_unknown_channel} messages on channels defined in a '
                          'damaged chunk')

@@ -68,15 +68,17 @@ class _Unbuffered:
 
     def __init__(self, raw) -> None:
         self._raw = raw
+        self._position = raw.tell()  # only we write: no syscall to ask where we are
 
     def write(self, data) -> int:
         view = memoryview(data)
         while view:
             view = view[self._raw.write(view):]
+        self._position += len(data)
         return len(data)
 
     def tell(self) -> int:
-        return self._raw.tell()
+        return self._position
 
     def flush(self) -> None:
         pass

@@ -43,7 +43,7 @@ from rclpy.task import Future
 
 from hop_ros.bag import metadata as md
 from hop_ros.bag.errors import BagError
-from hop_ros.bag.recording import Recording, absolute_topic
+from hop_ros.bag.recording import Recording, absolute_topic, receive_time_ns
 from hop_ros.bag.typesupport import import_message_type
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from hop_ros.interfaces import RECORDER, SUITE_TOPICS
@@ -272,32 +272,26 @@ class Recorder(Node):
         """Write what every reader holds; a writer's sample that came twice is written once."""
         if self.done.done():
             return
-        write = self.recording.write
+        write = self.writer.write
         try:
             for topic in self._topics.values():
+                name, seen = topic.name, topic.seen
                 for reader in topic.readers.values():
-                    for _ in range(_DRAIN_BATCH):
-                        with reader.handle:
-                            taken = reader.handle.take_message(reader.msg_type, True)
-                        if taken is None:
-                            break
-                        data, info = taken
-                        if self._first_time(topic, info):
-                            write(topic.name, data, info)
+                    take, msg_type = reader.handle.take_message, reader.msg_type
+                    with reader.handle:
+                        for _ in range(_DRAIN_BATCH):
+                            taken = take(msg_type, True)
+                            if taken is None:
+                                break
+                            data, info = taken
+                            gid = info.get('publisher_gid')
+                            seq = info.get('publication_sequence_number')
+                            # An RMW that gives no GID or sequence number: nothing to match on.
+                            if gid and seq is not None and not _first_time(seen, gid, seq):
+                                continue
+                            write(name, data, receive_time_ns(info))
         except OSError as exc:
             self._write_failed(exc)
-
-    @staticmethod
-    def _first_time(topic: _Topic, info: dict) -> bool:
-        gid = info.get('publisher_gid')
-        seq = info.get('publication_sequence_number')
-        if not gid or seq is None:
-            return True  # an RMW that does not say: nothing to match on
-        key = bytes(gid['data'])
-        seen = topic.seen.get(key)
-        if seen is None:
-            seen = topic.seen[key] = _Seen()
-        return seen.add(int(seq))
 
     # -- lifecycle -----------------------------------------------------------------------------
 
@@ -349,6 +343,15 @@ class Recorder(Node):
             counts = ', '.join(f'{t}: {n}' for t, n in self.writer.counts().items())
             self.get_logger().info(f'closed {self.writer.path}: {self.writer.message_count} '
                                    f'messages ({counts or "no topics"})')
+
+
+def _first_time(seen: dict, gid: dict, seq: int) -> bool:
+    """Whether sample ``seq`` of writer ``gid`` is new to this topic (and note it)."""
+    key = gid['data']
+    writer = seen.get(key)
+    if writer is None:
+        writer = seen[key] = _Seen()
+    return writer.add(seq)
 
 
 def _never_called(_data) -> None:
