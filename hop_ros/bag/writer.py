@@ -276,7 +276,7 @@ class BagWriter:
         info.message_count += 1
 
     def poll(self) -> None:
-        """Close a chunk that has been open longer than max_chunk_interval (call it from a timer)."""
+        """Close a chunk open longer than max_chunk_interval (call it from a timer)."""
         if not self.closed:
             self._file.poll()
 

@@ -4,10 +4,10 @@ Each topic is offered with the QoS its publishers offered when it was recorded (
 the recorded profile if all publishers agreed, else the default), typed by the schema stored in
 the bag's files. A reliable topic keeps every sample until each subscriber has it (KEEP_ALL
 history, unless ``qos_depth`` is set): a subscriber slower than the replay slows the replay
-instead of losing messages. A damaged chunk is skipped with one warning. With ``clock`` > 0 the player
-publishes ``/clock`` at that rate with the playback time (the bag's log time), so nodes with
-``use_sim_time`` follow the bag; a recorded ``/clock`` topic is then not replayed, so there is
-one time source. The bytes published are the recorded CDR bytes, never re-serialized.
+instead of losing messages. A damaged chunk is skipped with one warning. With ``clock`` > 0
+the player publishes ``/clock`` at that rate with the playback time (the bag's log time), so
+nodes with ``use_sim_time`` follow the bag; a recorded ``/clock`` topic is then not replayed,
+so there is one time source. The bytes published are the recorded CDR bytes, never re-serialized.
 
     player BAG [--rate R] [--loop] [--topics T ...] [--start-offset S] [--clock HZ]
                [--delay S] [--wait-for-subscribers N] [--allow-truncated] [--ros-args ...]
