@@ -103,13 +103,6 @@ def qos_dict(qos: Qos, *, keep_all: bool = False) -> dict:
     }
 
 
-def default_qos_dict(*, reliable: bool = True, transient_local: bool = False,
-                     keep_all: bool = False, depth: int = 10) -> dict:
-    """Deprecated spelling of :func:`qos_dict` (the analysis node still calls it)."""
-    return qos_dict(Qos(depth=depth, reliable=reliable, transient_local=transient_local),
-                    keep_all=keep_all)
-
-
 def offered_qos_dict(profile: Any) -> dict:
     """An rclpy QoSProfile (as the graph reports a writer's offer) in rosbag2's form.
 

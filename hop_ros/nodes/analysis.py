@@ -1,19 +1,12 @@
-"""The analysis node: apex return map of the running hopper, and a bag of every apex.
+"""analysis: the apex return map of the running hopper, live, and a bag of every apex.
 
-Subscribes ``hopper/apex_event`` (sensor_msgs/JointState, name ['apex'] or ['release'],
-position [height], header.stamp = the event's sim time) and forms apex pairs (y_n, y_n+1): a
-'release' starts a new chain, so (previous apex, release) is never a pair, (release, next apex)
-is. Every new pair is published on ``analysis/pairs`` (std_msgs/Float64MultiArray, data
-[y_n, y_n+1]); once ``min_pairs`` perturbed pairs (pairs that start at a release) fall inside
-the fit window, every new pair is followed by ``analysis/return_map`` (data [n, S, yfix,
-S_stderr, r2, spread], from :func:`hop_ros.model.analysis.fit_return_map`; S_stderr is the
-confidence figure).
-
-With ``output`` set, ``hopper/apex`` and ``hopper/apex_event`` are recorded as CDR bytes into a
-rosbag2-compatible MCAP bag, closed cleanly on shutdown (SIGINT) so nothing is lost.
-
-Everything published is derived from the messages alone (heights and their order), never from
-wall time, so a replayed bag gives the same pairs and the same estimate.
+Pairs consecutive events of ``hopper/apex_event`` (a release starts a chain), publishes each
+pair on ``analysis/pairs`` and, once ``min_pairs`` perturbed pairs lie in the fit window, the
+windowed fit on ``analysis/return_map`` (:mod:`hop_ros.model.apex_pairs`; field layouts in
+msg_docs/). Everything it publishes follows from the events alone, never from wall time, so a
+replayed bag gives the same pairs and estimates. With ``output`` it records ``hopper/apex`` and
+``hopper/apex_event`` through the one recording path (:class:`hop_ros.bag.recording.Recording`),
+the same bag layout as the recorder's.
 """
 
 from __future__ import annotations
@@ -62,28 +55,30 @@ class AnalysisNode(Node):
         self._estimate = None
         self._ignored = 0
 
-        self._pairs_pub = self.create_publisher(Float64MultiArray, PAIRS_TOPIC, profile(EVENT_QOS))
-        self._map_pub = self.create_publisher(Float64MultiArray, RETURN_MAP_TOPIC, profile(EVENT_QOS))
+        events = profile(EVENT_QOS)
+        self._pairs_pub = self.create_publisher(Float64MultiArray, PAIRS_TOPIC, events)
+        self._map_pub = self.create_publisher(Float64MultiArray, RETURN_MAP_TOPIC, events)
 
         self._bag = None
         if self._output:
-            self._bag = _open_bag(self._output, self._compression)
-            offered = [default_qos_dict(reliable=EVENT_QOS.reliable, depth=EVENT_QOS.depth,
-                                        transient_local=EVENT_QOS.transient_local)]
-            self._bag.add_topic(APEX_TOPIC, TOPIC_TYPES[APEX_TOPIC], offered)
-            self._bag.add_topic(EVENT_TOPIC, TOPIC_TYPES[EVENT_TOPIC], offered)
+            # Imported here: the bag package (mcap) is only needed when recording.
+            from hop_ros.bag.recording import Recording
+
+            self._bag = Recording(self._output, namespace=self.get_namespace(),
+                                  compression=self._compression)
+            for topic in (APEX_TOPIC, EVENT_TOPIC):
+                self._bag.add_topic(topic, TOPIC_TYPES[topic], EVENT_QOS)
             # Apexes are sparse: without this timer a chunk could stay open (unwritten) for a
             # long time, and a SIGKILL would lose it.
-            self.create_timer(BAG_POLL_PERIOD, self._poll_bag)
+            self.create_timer(BAG_POLL_PERIOD, self._bag.poll)
             # Raw subscriptions: the bag gets the exact CDR bytes that were on the wire.
-            self.create_subscription(Float64, APEX_TOPIC, self._on_raw_apex, profile(EVENT_QOS),
-                                     raw=True)
-            self.create_subscription(JointState, EVENT_TOPIC, self._on_raw_event, profile(EVENT_QOS),
+            self.create_subscription(Float64, APEX_TOPIC, self._on_raw_apex, events, raw=True)
+            self.create_subscription(JointState, EVENT_TOPIC, self._on_raw_event, events,
                                      raw=True)
             self.get_logger().info(f'recording {APEX_TOPIC} and {EVENT_TOPIC} to '
                                    f'{self._output}')
         else:
-            self.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
+            self.create_subscription(JointState, EVENT_TOPIC, self._on_event, events)
         self.get_logger().info(
             f'ready: pairs from {EVENT_TOPIC}, min_pairs={self._min_pairs}, '
             f'fit_halfwidth={self._fit_halfwidth:g} m, '
@@ -102,17 +97,8 @@ class AnalysisNode(Node):
 
     # --- recording --------------------------------------------------------------------------
     def _record(self, topic: str, data: bytes) -> None:
-        if self._bag is None:
-            return
-        # Log time = reception on this node's clock, as rosbag2 does. Publish time is left to
-        # the writer (the header stamp where the type has one): a (msg, MessageInfo) callback
-        # would carry the source timestamp, but the EventsExecutor (used when composed) fails
-        # on two-argument callbacks ("SystemError: null argument to internal routine").
-        self._bag.write(topic, bytes(data), int(self.get_clock().now().nanoseconds))
-
-    def _poll_bag(self) -> None:
         if self._bag is not None:
-            self._bag.poll()
+            self._bag.write(topic, data)
 
     def _on_raw_apex(self, data: bytes) -> None:
         self._record(APEX_TOPIC, data)
@@ -163,19 +149,6 @@ class AnalysisNode(Node):
         if bag is not None:
             bag.close()
             self.get_logger().info(f'bag closed: {self._output}')
-
-
-def _open_bag(path: str, compression: str):
-    # Imported here: the bag package (mcap) is only needed when recording.
-    from hop_ros.bag.writer import BagWriter
-
-    return BagWriter(path, compression=compression)
-
-
-def default_qos_dict(**kwargs) -> dict:
-    from hop_ros.bag.metadata import default_qos_dict as qos
-
-    return qos(**kwargs)
 
 
 def main(args=None) -> int:

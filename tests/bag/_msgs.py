@@ -46,16 +46,17 @@ def write_test_bag(path, n: int = 200, period_ns: int = 1_000_000, **writer_kwar
     """A bag of the four suite topics: message i at log time t0 + i*period. Returns the bytes."""
     from rclpy.serialization import serialize_message
 
-    from hop_ros.bag.metadata import default_qos_dict
+    from hop_ros.bag.metadata import qos_dict
     from hop_ros.bag.writer import BagWriter
+    from hop_ros.interfaces import Qos
 
     t0 = 1_700_000_000_000_000_000
     written = {t: [] for t in TOPICS}
     with BagWriter(path, **writer_kwargs) as writer:
         for topic, (type_name, _) in TOPICS.items():
             latched = topic == '/hopper/apex_event'
-            writer.add_topic(topic, type_name, [default_qos_dict(transient_local=latched,
-                                                                 depth=100)])
+            writer.add_topic(topic, type_name, [qos_dict(Qos(depth=100,
+                                                             transient_local=latched))])
         for i in range(n):
             for topic, (_, make) in TOPICS.items():
                 if topic != '/hopper/state' and i % 10:

@@ -200,9 +200,11 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
 
     # Everything arrived in the bag, in order, and metadata.yaml names both topics.
     recorded = _read_bag(bag)
-    ev = [deserialize_message(d, JointState) for t, d, _ in recorded if t == EVENT_TOPIC]
+    # The bag names topics as the graph does (absolute), like the recorder's bags.
+    ev = [deserialize_message(d, JointState) for t, d, _ in recorded if t == '/' + EVENT_TOPIC]
     assert [(m.name[0], m.position[0]) for m in ev] == [(k, h) for k, h, _ in events]
-    apexes = [deserialize_message(d, Float64).data for t, d, _ in recorded if t == APEX_TOPIC]
+    apexes = [deserialize_message(d, Float64).data for t, d, _ in recorded
+              if t == '/' + APEX_TOPIC]
     assert apexes == [h for k, h, _ in events if k == 'apex']
     meta = (bag / 'metadata.yaml').read_text()
     assert EVENT_TOPIC in meta and APEX_TOPIC in meta
@@ -220,7 +222,7 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
     try:
         assert spin_until(executor2, obs2.matched, WAIT)
         for topic, data, _ in recorded:
-            if topic == EVENT_TOPIC:
+            if topic == '/' + EVENT_TOPIC:
                 obs2.events.publish(data)
             executor2.spin_once(timeout_sec=0.0)
         assert spin_until(executor2, lambda: len(obs2.pairs) >= len(want)
