@@ -112,7 +112,7 @@ TOPIC_QOS = {
 SUITE_TOPICS = (CLOCK_TOPIC, STATE_TOPIC, RUN_INFO_TOPIC, APEX_TOPIC, EVENT_TOPIC,
                 ACTIVATION_TOPIC, FORCE_TOPIC, DIAGNOSTICS_TOPIC, 'analysis/*')
 
-# --- choices (the muscle laws are the model's: hop_ros.model.muscle.LAWS) ---------------------------
+# --- choices (the muscle laws are the model's: hop_ros.model.muscle.LAWS) ---------------------
 MODES = ('lockstep', 'realtime')
 # Where the actuator takes the activation of a state from: the value stamped for its step
 # (waiting for it), that value when a publisher of it exists, or the latest muscle/activation.

@@ -18,30 +18,30 @@ import math
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
-from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-from hop_ros.interfaces import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_FORMS, COMMAND_QOS,
-                                DIAGNOSTICS_QOS, DIAGNOSTICS_TOPIC, EVENT_QOS, EVENT_TOPIC,
-                                GROUND_FRAME, HOPPER_JOINT, MODES, RELEASE_EVENT, RESET_SERVICE,
-                                RUN_INFO_QOS, RUN_INFO_TOPIC, STATE_QOS, STATE_TOPIC)
+from hop_ros.interfaces import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_QOS, DIAGNOSTICS_QOS,
+                                DIAGNOSTICS_TOPIC, EVENT_QOS, EVENT_TOPIC, GROUND_FRAME,
+                                HOPPER_JOINT, RELEASE_EVENT, RESET_SERVICE, RUN_INFO_QOS,
+                                RUN_INFO_TOPIC, STATE_QOS, STATE_TOPIC)
 from hop_ros.model.activation import RELEASE_RANGE
 from hop_ros.model.hopper import APEX, hold_step, on_ground
 from hop_ros.model.muscle import ground_force
 from hop_ros.model.perturbation import PerturbationSchedule
 from hop_ros.nodes import run_info
-from hop_ros.nodes.command import command_topic, command_type, read_command
-from hop_ros.nodes.common import (StartupError, changed_values, declare_float, declare_int,
-                                  declare_string, descriptor, profile, run_node, time_msg)
+from hop_ros.nodes.command import command_type, read_command
+from hop_ros.nodes.common import changed_values, profile, run_node, time_msg
+from hop_ros.nodes.diagnostics import loop_diagnostics
 from hop_ros.nodes.loop_stats import LoopStats
-from hop_ros.nodes.model_params import declare_model_params
+from hop_ros.nodes.simulator_params import declare_simulator
 
 # Realtime: a few steps late are caught up at once (each with the force it has); further
 # behind (the process was descheduled), the schedule slips instead: integrating a burst of
@@ -56,14 +56,19 @@ class SimulatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('simulator', **kwargs)
-        self._declare()
+        self._cfg = cfg = declare_simulator(self)
+        self._ts_ns, self._ts, self._mode = cfg.ts_ns, cfg.ts, cfg.mode
+        self._p, self._L0 = cfg.params.as_array(), cfg.params.L0
+        lo, hi = RELEASE_RANGE
+        self._schedule = PerturbationSchedule(cfg.perturb_every, cfg.perturb_size,
+                                              max(lo, self._L0 + 1e-6), hi)
         self._ev = np.empty((4, 4))
         hold_step(1.1, 0.0, 0.0, self._ts, self._p, self._ev)   # compile/load now, not in step 0
 
         # The run: step k is the one whose answer is awaited; the state is at its start.
         self.phase = WAITING
         self.step = 0
-        self._y, self._v, self._held_force = self._release_height, 0.0, 0.0
+        self._y, self._v, self._held_force = self._cfg.release_height, 0.0, 0.0
         self._pending_release: float | None = None
         self.apex_count = 0
         self.apexes: list[tuple[float, float]] = []
@@ -81,8 +86,8 @@ class SimulatorNode(Node):
 
         self._info = run_info.new_run(
             self.get_fully_qualified_name(), mode=self._mode, control_period=self._ts,
-            release_height=self._release_height, perturb_every=self._schedule.every,
-            perturb_size=self._schedule.size, params=self._params.to_dict())
+            release_height=self._cfg.release_height, perturb_every=self._schedule.every,
+            perturb_size=self._schedule.size, params=self._cfg.params.to_dict())
         self._clock_msg = Clock()
         self._state_msg = JointState(name=[HOPPER_JOINT], position=[0.0], velocity=[0.0],
                                      effort=[0.0])
@@ -95,7 +100,7 @@ class SimulatorNode(Node):
                                                profile(DIAGNOSTICS_QOS))
         self._info_pub = self.create_publisher(String, RUN_INFO_TOPIC, profile(RUN_INFO_QOS))
         self._command_sub = self.create_subscription(
-            command_type(self._command_form), self._command_topic, self._on_command,
+            command_type(self._cfg.command_form), self._cfg.command_topic, self._on_command,
             profile(COMMAND_QOS))
         self.create_subscription(String, RUN_INFO_TOPIC, self._on_run_info,
                                  profile(RUN_INFO_QOS))
@@ -107,98 +112,25 @@ class SimulatorNode(Node):
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
         if self._mode == 'realtime':
             self.create_timer(self._ts, self._on_tick)
-        waits = ', '.join(self._wait_for) or 'no node by name'
+        waits = ', '.join(self._cfg.wait_for) or 'no node by name'
         self.get_logger().info(
             f'{self._mode} hopper, Ts = {self._ts * 1e3:g} ms, release from '
-            f'{self._release_height:g} m; waiting for {waits} and an answer on '
+            f'{self._cfg.release_height:g} m; waiting for {waits} and an answer on '
             f'{self._command_sub.topic_name} (run {self._info["run_id"][:8]})')
-
-    def _declare(self) -> None:
-        lo, hi = RELEASE_RANGE
-        self._release_height = declare_float(
-            self, 'release_height', 1.05, lo, hi,
-            'Height [m] the mass is dropped from (v = 0) at start and by hopper/reset.')
-        period = declare_float(
-            self, 'control_period', 0.001, 1e-5, 0.1,
-            'Control period Ts [s]: the muscle force is sampled and held over each period. '
-            'Must be a whole number of nanoseconds.', read_only=True)
-        self._mode = declare_string(
-            self, 'mode', 'lockstep',
-            'lockstep: each step waits for the answer to that step (deterministic); realtime: '
-            'wall-clock paced, the last force held if an answer is late.',
-            choices=MODES, read_only=True)
-        self._step_timeout = declare_float(
-            self, 'step_timeout', 1.0, 0.01, 3600.0,
-            'Lockstep (and the start probe): seconds without an answer before a warning and a '
-            're-send of the state.')
-        self._start_timeout = declare_float(
-            self, 'start_timeout', 0.0, 0.0, 3600.0,
-            'Seconds to wait for the first answer (to the probe state of step 0) before ending '
-            'with an error, exit status 1 (0 = wait as long as it takes).', read_only=True)
-        self._max_hops = declare_int(
-            self, 'max_hops', 0, 0, 1_000_000_000,
-            'End the run after this many apexes (0 = unlimited).')
-        self._max_sim_time = declare_float(
-            self, 'max_sim_time', 0.0, 0.0, 1e7,
-            'End the run at this simulation time [s] (0 = unlimited).')
-        self._wait_for = [n for n in self.declare_parameter(
-            'wait_for_nodes', [''], descriptor(
-                'Step only once each of these nodes (by name) subscribes to hopper/state; '
-                'empty = wait only for an answer to the probe state.',
-                ptype=ParameterType.PARAMETER_STRING_ARRAY)).value if n]
-        every = declare_int(
-            self, 'perturb_every', 0, 0, 1_000_000,
-            'Every this many natural apexes, drop from the fixed-point estimate +- '
-            'perturb_size at the next step (0 = never): what the live S is measured from.')
-        size = declare_float(self, 'perturb_size', 0.005, 1e-6, 0.1,
-                             'Size [m] of the alternating drops around the fixed point.')
-        self._command_form = declare_string(
-            self, 'command_form', COMMAND_FORMS[0],
-            'How the force arrives: joint_state (stamped, on muscle/force) or '
-            "float64_multi_array (ros2_control's forward command form).",
-            choices=COMMAND_FORMS, read_only=True)
-        self._command_topic = command_topic(self._command_form, declare_string(
-            self, 'command_topic', '',
-            "Topic of the force commands ('' = muscle/force, or effort_controller/commands "
-            'for float64_multi_array).', read_only=True))
-        self._params = declare_model_params(self, read_only=True)
-        self._p = self._params.as_array()
-        self._L0 = self._params.L0
-        ts_ns = round(period * 1e9)
-        if ts_ns <= 0 or abs(ts_ns - period * 1e9) > 1e-3:
-            raise StartupError(f'control_period={period!r}: expected a whole number of '
-                               f'nanoseconds in [1e-05, 0.1] s')
-        self._ts_ns = ts_ns
-        # Ts_ns / 1e9 is the double nearest to the period (0.001 for 1 ms), as the core uses.
-        self._ts = ts_ns / 1e9
-        # The descriptor's range cannot know L0: a drop from below it starts in stance.
-        error = self._release_error(self._release_height)
-        if error:
-            raise StartupError(error)
-        self._schedule = PerturbationSchedule(every, size, max(lo, self._L0 + 1e-6), hi)
 
     # -- parameters -------------------------------------------------------------------------
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         # Ranges and read-only flags are enforced by rclpy from the descriptors already.
         values = changed_values(params)
-        error = self._release_error(values['release_height']) if 'release_height' in values \
-            else None
+        error = self._cfg.release_error(values['release_height']) \
+            if 'release_height' in values else None
         return SetParametersResult(successful=error is None, reason=error or '')
 
-    def _release_error(self, height: float) -> str | None:
-        if height >= self._L0:
-            return None
-        return f'release_height={height!r}: expected >= L0 = {self._L0:g} m'
-
     def _apply_parameters(self, params: list[Parameter]) -> None:
-        values = changed_values(params)
-        self._release_height = values.get('release_height', self._release_height)
-        self._step_timeout = values.get('step_timeout', self._step_timeout)
-        self._max_hops = values.get('max_hops', self._max_hops)
-        self._max_sim_time = values.get('max_sim_time', self._max_sim_time)
-        self._schedule.every = values.get('perturb_every', self._schedule.every)
-        self._schedule.size = values.get('perturb_size', self._schedule.size)
+        self._cfg.update(changed_values(params))
+        self._schedule.every, self._schedule.size = (self._cfg.perturb_every,
+                                                     self._cfg.perturb_size)
 
     # -- start and supervision --------------------------------------------------------------
 
@@ -214,15 +146,15 @@ class SimulatorNode(Node):
         if self.phase == WAITING:
             if self._named_listeners_present():
                 self.phase, self._probe_since = PROBING, now
-                self._release(self._release_height)
+                self._release(self._cfg.release_height)
                 self._publish_state()
             return
-        if self.phase == PROBING and self._start_timeout and \
-                now - self._probe_since > self._start_timeout:
+        if self.phase == PROBING and self._cfg.start_timeout and \
+                now - self._probe_since > self._cfg.start_timeout:
             self.get_logger().error(
                 f'no answer on {self._command_sub.topic_name} to the probe state within '
-                f'{self._start_timeout:g} s ({counts[1]} publisher(s)): is an actuator running '
-                f'in this domain and namespace? Not started (nothing was simulated)')
+                f'{self._cfg.start_timeout:g} s ({counts[1]} publisher(s)): is an actuator '
+                f'running in this domain and namespace? Not started (nothing was simulated)')
             self._finish('no actuator answered the probe', status=1)
             return
         if self.phase == RUNNING and self._mode == 'realtime':
@@ -231,7 +163,7 @@ class SimulatorNode(Node):
         if appeared:
             # A new listener missed the state (volatile QoS): give it the step to answer.
             self._publish_state()
-        elif waited > self._step_timeout:
+        elif waited > self._cfg.step_timeout:
             self.stalled = True
             what = 'start: waiting for an answer to the probe state' if self.phase == PROBING \
                 else f'lockstep stalled: no answer for step {self.step}'
@@ -242,11 +174,11 @@ class SimulatorNode(Node):
             self._publish_state()
 
     def _named_listeners_present(self) -> bool:
-        if not self._wait_for:
+        if not self._cfg.wait_for:
             return True
         names = {info.node_name for info in self.get_subscriptions_info_by_topic(
             self._state_pub.topic_name)}
-        return all(name in names for name in self._wait_for)
+        return all(name in names for name in self._cfg.wait_for)
 
     def _on_run_info(self, msg: String) -> None:
         other = run_info.parse(msg)
@@ -263,7 +195,7 @@ class SimulatorNode(Node):
     def _on_command(self, msg) -> None:
         if self.phase not in (PROBING, RUNNING):
             return
-        stamp, force = read_command(msg, self._command_form)
+        stamp, force = read_command(msg, self._cfg.command_form)
         if force is None:
             self.get_logger().warning(
                 f'{self._command_sub.topic_name}: {msg!r:.120}: expected one finite force [N]; '
@@ -338,9 +270,9 @@ class SimulatorNode(Node):
                 f'state left the model at t = {self.step * self._ts:.6f} s '
                 f'(y = {self._y!r} m): ending the run')
             self._finish('non-finite state', status=1)
-        elif self._max_hops and self.apex_count >= self._max_hops:
+        elif self._cfg.max_hops and self.apex_count >= self._cfg.max_hops:
             self._finish(f'{self.apex_count} apexes')
-        elif self._max_sim_time and self.step * self._ts >= self._max_sim_time:
+        elif self._cfg.max_sim_time and self.step * self._ts >= self._cfg.max_sim_time:
             self._finish(f'sim time {self.step * self._ts:g} s')
         elif self._pending_release is not None:
             height, self._pending_release = self._pending_release, None
@@ -396,21 +328,10 @@ class SimulatorNode(Node):
                     real_time_factor=self.step * self._ts / wall if wall > 0 else None)
 
     def _publish_diagnostics(self) -> None:
-        if self.phase == WAITING:
-            return
-        report = self.report()
-        latency = report.pop('reply_latency_s')
-        values = {**report, **{f'reply_latency_{k}_s' if k != 'n' else 'replies': v
-                               for k, v in latency.items()}}
-        late = report['late_fraction'] > 0.005
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if late else DiagnosticStatus.OK,
-            name=f'{self.get_name()}: loop', hardware_id=self.get_fully_qualified_name(),
-            message=(f'{self._mode}, {report["late_steps"]} of {report["steps"]} steps late'),
-            values=[KeyValue(key=k, value='' if v is None else str(v)) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(msg)
+        if self.phase != WAITING:
+            self._diag_pub.publish(loop_diagnostics(
+                self.report(), self.get_name(), self.get_fully_qualified_name(),
+                self.get_clock().now().to_msg()))
 
     def _finish(self, reason: str, status: int = 0) -> None:
         if self.phase == FINISHED:
@@ -431,7 +352,7 @@ class SimulatorNode(Node):
     # -- reset ------------------------------------------------------------------------------
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
-        height = self._release_height
+        height = self._cfg.release_height
         if self.phase == FINISHED:
             response.success = False
             response.message = (f'run finished at t = {self.step * self._ts:.6f} s; '

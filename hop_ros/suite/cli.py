@@ -77,8 +77,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument('--pattern', type=Path,
                         help='activation pattern file (default: config/patterns/<fl>_<fv>.yaml)')
     parser.add_argument('--perturb-every', type=_ranged(int, 0, 100000), default=4,
-                        metavar='K', help='drop from the fixed-point estimate ± δ every K natural '
-                        'apexes (4; 0 = never)')
+                        metavar='K', help='drop from the fixed-point estimate ± δ every K '
+                        'natural apexes (4; 0 = never)')
     parser.add_argument('--perturb-size', type=_ranged(float, 0.0, 0.1, lo_open=True, what='m'),
                         default=0.005, metavar='DELTA', help='δ [m] (0.005)')
     parser.add_argument('--min-pairs', type=_ranged(int, 1, 100000), default=4,
