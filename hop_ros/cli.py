@@ -77,8 +77,12 @@ def _cmd_analyze(args) -> int:
     params = load_params(args.params) if args.params else None
     fl, fv = args.fl or pat.fl, args.fv or pat.fv
     release = args.release_height if args.release_height is not None else pat.release_height
-    result = analyze_pattern(fl, fv, pat.genes, release, params, grid_step=pat.grid_step,
-                             control_period=args.control_period)
+    bar = _StageBar(True if args.progress else None)
+    try:
+        result = analyze_pattern(fl, fv, pat.genes, release, params, grid_step=pat.grid_step,
+                                 control_period=args.control_period, progress=bar.report)
+    finally:
+        bar.close()
     d = result.to_dict()
     if args.json:
         print(json.dumps(d, indent=2))
@@ -93,6 +97,48 @@ def _cmd_analyze(args) -> int:
         print(f'  converges from every release height {conv["heights"][0]:.2f} ... '
               f'{conv["heights"][-1]:.2f} m: {"yes" if conv["all"] else "no"}')
     return 0
+
+
+class _StageBar:
+    """analyze_pattern's progress as one bar on stderr: the stage, and how far it is.
+
+    enabled=None: only on an interactive terminal (quiet in logs and pipes); True: always.
+    """
+
+    def __init__(self, enabled: bool | None) -> None:
+        from hop_ros.model.analysis import ANALYSIS_STAGES
+
+        self._stages = ANALYSIS_STAGES
+        self._bar = None
+        self._shown = (None, -1.0)
+        if enabled is False:
+            return
+        try:
+            from tqdm import tqdm
+        except ImportError:  # the bar is a convenience, never a reason to fail
+            return
+        self._bar = tqdm(total=len(ANALYSIS_STAGES), desc='analyze', file=sys.stderr,
+                         leave=False, disable=None if enabled is None else False,
+                         dynamic_ncols=True, bar_format='{desc} {bar}')
+
+    def report(self, stage: str, done: int, total: int) -> None:
+        import time
+
+        if self._bar is None:
+            return
+        now = time.monotonic()
+        last_stage, last_time = self._shown
+        if stage == last_stage and now - last_time < 0.2:
+            return
+        self._shown = (stage, now)
+        self._bar.n = self._stages.index(stage)
+        self._bar.set_description_str(f'analyze: {stage}' + (f' {done}/{total}' if total > 1
+                                                            else ''), refresh=False)
+        self._bar.refresh()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
 
 
 def _cmd_reproduce(args) -> int:
@@ -146,6 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='analyse the sampled-control model (force held over this period, s)')
     p.add_argument('--params', help='parameter YAML (default: config/params.yaml)')
     p.add_argument('--json', action='store_true', help='print JSON')
+    p.add_argument('--progress', action='store_true', help='show a progress bar even if not a tty')
     p.set_defaults(func=_cmd_analyze)
 
     p = sub.add_parser('reproduce', help='Tables 2 and 3 beside the paper\'s, and Figures 2-5')

@@ -7,6 +7,7 @@ interpolates linearly between them and holds the last gene after the grid (MODEL
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,13 @@ GRID_STEP = 0.025                       # [s], the paper's 25 ms
 LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)    # the paper's five activation states
 N_GENES = 32                            # covers 0 ... 0.775 s, longer than any useful cycle
 RELEASE_RANGE = (1.0, 1.5)              # release heights a pattern file may name [m]
+# The grid a pattern may have [s]: from the simulator's default control period (a finer grid is
+# sampled away, and analysing it costs 1/grid_step: 1e-5 s runs for minutes) to 4 points per
+# 0.3 s stance.
+GRID_STEP_RANGE = (0.001, 0.1)
+# Genes a pattern may have: 2 s on the finest grid, longer than any cycle (a stance ends within
+# 1 s, the flight from 1.5 m takes 1.1 s up and down); later genes are never used.
+MAX_GENES = 2001
 
 
 @njit(cache=True, nogil=True)
@@ -30,9 +38,9 @@ def activation_at(genes, grid_step, t):
     if t <= 0.0:
         return genes[0]
     x = t / grid_step
-    i = int(math.floor(x))
-    if i >= n - 1:
+    if x >= n - 1:   # compared as a float: a huge x must not overflow the integer below
         return genes[n - 1]
+    i = int(math.floor(x))
     f = x - i
     return genes[i] * (1.0 - f) + genes[i + 1] * f
 
@@ -68,47 +76,55 @@ class Pattern:
 
 def validate_pattern_fields(fl: Any, fv: Any, activation: Any, grid_step: Any,
                             release_height: Any, source: str) -> None:
+    """One line naming the first field that is not what a pattern for a hopping cycle needs."""
     for key, value in (('fl', fl), ('fv', fv)):
-        if value not in LAWS:
-            raise ModelInputError(f'{source}: {key}={value!r}: expected one of {", ".join(LAWS)}')
-    if not _finite_number(grid_step) or not 0.0 < grid_step <= 1.0:
-        raise ModelInputError(f'{source}: grid_step={grid_step!r}: expected a number in (0, 1] s')
-    if not isinstance(activation, (list, tuple)) or len(activation) < 2:
-        raise ModelInputError(f'{source}: activation={_short(activation)}: expected a list of at '
-                              f'least 2 numbers in [0, 1]')
+        if not isinstance(value, str) or value not in LAWS:
+            raise ModelInputError(f'{source}: {key}={_short(value)}: expected one of '
+                                  f'{", ".join(LAWS)}')
+    lo, hi = GRID_STEP_RANGE
+    if not _finite_number(grid_step) or not lo <= grid_step <= hi:
+        raise ModelInputError(f'{source}: grid_step={_short(grid_step)}: expected a value in '
+                              f'[{lo}, {hi}] s')
+    if not isinstance(activation, (list, tuple)):
+        raise ModelInputError(f'{source}: activation={_short(activation)}: expected a list of '
+                              f'2 ... {MAX_GENES} numbers in [0, 1]')
+    if not 2 <= len(activation) <= MAX_GENES:
+        raise ModelInputError(f'{source}: activation: {len(activation)} genes: expected 2 ... '
+                              f'{MAX_GENES} (a {(MAX_GENES - 1) * lo:g} s cycle on the finest '
+                              f'grid)')
     for i, a in enumerate(activation):
         if not _finite_number(a) or not 0.0 <= a <= 1.0:
-            raise ModelInputError(f'{source}: activation[{i}]={a!r}: expected a number in [0, 1]')
+            raise ModelInputError(f'{source}: activation[{i}]={_short(a)}: expected a number in '
+                                  f'[0, 1]')
     lo, hi = RELEASE_RANGE
     if not _finite_number(release_height) or not lo <= release_height <= hi:
-        raise ModelInputError(f'{source}: release_height={release_height!r}: expected a number '
-                              f'in [{lo}, {hi}] m')
+        raise ModelInputError(f'{source}: release_height={_short(release_height)}: expected a '
+                              f'number in [{lo}, {hi}] m')
 
 
 def _finite_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:   # an int beyond the float range
+        return False
 
 
 def _short(x: Any) -> str:
-    text = repr(x)
+    """repr(x), cut to a length a one-line message can carry."""
+    text = reprlib.repr(x)
     return text if len(text) <= 60 else text[:57] + '...'
 
 
 def load_pattern(path: str | Path) -> Pattern:
     """Read and validate a pattern file; every problem is a one-line ModelInputError."""
-    import yaml
+    from hop_ros.safe_yaml import YamlFileError, load_file
 
-    path = Path(path)
     try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise ModelInputError(f'{path}: cannot read pattern file ({exc.strerror})') from None
-    except UnicodeDecodeError:
-        raise ModelInputError(f'{path}: not a text file (expected a YAML pattern)') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ModelInputError(f'{path}: not valid YAML ({exc.__class__.__name__})') from None
+        data = load_file(path, what='pattern file')
+    except YamlFileError as exc:
+        raise ModelInputError(str(exc)) from None
     if not isinstance(data, dict):
         raise ModelInputError(f'{path}: expected a mapping with keys fl, fv, grid_step, '
                               f'activation, release_height')

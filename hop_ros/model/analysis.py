@@ -7,6 +7,7 @@ the GA and the live nodes measure the same physics.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -20,6 +21,9 @@ from hop_ros.model.params import Params
 RETURN_MAP_RANGE = (1.01, 1.20)   # release heights the paper maps [m]
 FIXED_POINT_RANGE = (1.0, 1.3)    # where fixed points are searched [m]
 SLOPE_STEP = 1e-5                 # half-width of the central difference for S [m]
+# What analyze_pattern reports progress on, in order; a callback gets (stage, done, total).
+ANALYSIS_STAGES = ('return map', 'fixed points', 'convergence', 'CEL, f, P')
+Progress = Callable[[str, int, int], None]
 
 
 def time_weight(T):
@@ -115,14 +119,15 @@ def slope(fl, fv, genes, y, params=None, *, grid_step=GRID_STEP, control_period=
 def fixed_points(fl: str, fv: str, genes, params: Params | None = None, *,
                  grid_step: float = GRID_STEP, control_period: float | None = None,
                  lo: float = FIXED_POINT_RANGE[0], hi: float = FIXED_POINT_RANGE[1],
-                 resolution: float = 1e-3, release_height: float | None = None
-                 ) -> tuple[list[FixedPoint], bool]:
+                 resolution: float = 1e-3, release_height: float | None = None,
+                 progress: Progress | None = None) -> tuple[list[FixedPoint], bool]:
     """All fixed points y1(y) = y in [lo, hi], with S at each, and whether the map is the identity.
 
     Sign changes of y1(y) - y on a grid of ``resolution`` are refined with brentq. A map that is
     the identity (the conservative Fv-constant models under constant activation) has every height
     as a fixed point; it is reported as identity=True with the single point ``release_height``
-    (the height the pattern was optimised for) and S = 1.
+    (the height the pattern was optimised for) and S = 1. ``progress('fixed points', i, n)``
+    is called as the n - 1 grid intervals are refined.
     """
     ys = np.arange(lo + resolution / 2, hi, resolution)
     g = return_map(fl, fv, genes, ys, params, grid_step=grid_step,
@@ -137,6 +142,8 @@ def fixed_points(fl: str, fv: str, genes, params: Params | None = None, *,
 
     points = []
     for i in range(len(ys) - 1):
+        if progress is not None:
+            progress('fixed points', i, len(ys) - 1)
         a, b = g[i], g[i + 1]
         if not (np.isfinite(a) and np.isfinite(b)):
             continue
@@ -163,15 +170,18 @@ def nearest_fixed_point(fl: str, fv: str, genes, release_height: float,
 
 def iterate_map(fl: str, fv: str, genes, y0s, params: Params | None = None, *,
                 grid_step: float = GRID_STEP, control_period: float | None = None,
-                iterations: int = 400, tol: float = 1e-9):
+                iterations: int = 400, tol: float = 1e-9, progress: Progress | None = None):
     """Iterate the apex map from each release height; returns (final heights, converged mask).
 
     Converged: the last step moved less than ``tol`` (a fixed point reached) and no cycle failed.
+    ``progress('convergence', k, iterations)`` is called before iteration k.
     """
     y = np.asarray(y0s, dtype=float).copy()
     alive = np.ones(y.shape, dtype=bool)
     moved = np.full(y.shape, np.inf)
-    for _ in range(iterations):
+    for k in range(iterations):
+        if progress is not None:
+            progress('convergence', k, iterations)
         idx = np.flatnonzero(alive & (moved >= tol))
         if idx.size == 0:
             break
@@ -250,7 +260,8 @@ class PatternAnalysis:
 
 def analyze_pattern(fl: str, fv: str, genes, release_height: float,
                     params: Params | None = None, *, grid_step: float = GRID_STEP,
-                    control_period: float | None = None, map_points: int = 20) -> PatternAnalysis:
+                    control_period: float | None = None, map_points: int = 20,
+                    progress: Progress | None = None) -> PatternAnalysis:
     """Return map over 1.01 ... 1.20 m, all fixed points in 1.0 ... 1.3 m with S, and CEL, f, P
     and convergence at the primary fixed point.
 
@@ -258,15 +269,22 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
     (the periodic hop the pattern was optimised for); if it reaches none, the fixed point nearest
     the release height. Convergence is checked from every release height of the return map.
     With ``control_period`` everything but CEL is of the sampled-control model.
+    ``progress(stage, done, total)`` is told where the work is (stages: ANALYSIS_STAGES); the
+    cost grows as 1 / grid_step (RK4 steps on the grid), seconds on the finest grid allowed.
     """
+    report = progress or (lambda stage, done, total: None)
     params = params or Params()
     genes = np.asarray(genes, dtype=float)
     kw = dict(grid_step=grid_step, control_period=control_period)
     y0s = np.round(np.linspace(*RETURN_MAP_RANGE, map_points), 6)
+    report('return map', 0, 1)
     y1s = return_map(fl, fv, genes, y0s, params, **kw)
-    points, identity = fixed_points(fl, fv, genes, params, release_height=release_height, **kw)
+    report('fixed points', 0, 1)
+    points, identity = fixed_points(fl, fv, genes, params, release_height=release_height,
+                                    progress=report, **kw)
     # The release heights of the map and the pattern's own release height, iterated together.
-    finals, conv = iterate_map(fl, fv, genes, np.append(y0s, release_height), params, **kw)
+    finals, conv = iterate_map(fl, fv, genes, np.append(y0s, release_height), params,
+                               progress=report, **kw)
     (y_start, finals), (ok_start, conv) = (finals[-1], finals[:-1]), (conv[-1], conv[:-1])
     stable_pts = [p for p in points if p.stable]
 
@@ -287,6 +305,7 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
         yfix = S = CEL = f = P = math.nan
         stable = False
     else:
+        report('CEL, f, P', 0, 1)
         yfix, S, stable = primary.y, primary.S, primary.stable
         # f and P of the model analysed (sampled or continuous); CEL from the continuous stance,
         # the only one with a force-length trace.

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import reprlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -57,10 +58,10 @@ class Params:
         if not self.Lopt < self.L0:
             raise ModelInputError(f'parameter Lopt={self.Lopt!r}: expected Lopt < L0={self.L0!r}')
         if self.fl_hill_width not in FL_HILL_WIDTHS:
-            raise ModelInputError(f'fl_hill_width={self.fl_hill_width!r}: expected one of '
+            raise ModelInputError(f'fl_hill_width={_short(self.fl_hill_width)}: expected one of '
                                   f'{", ".join(FL_HILL_WIDTHS)}')
         if self.fitness_height not in FITNESS_HEIGHTS:
-            raise ModelInputError(f'fitness_height={self.fitness_height!r}: expected one of '
+            raise ModelInputError(f'fitness_height={_short(self.fitness_height)}: expected one of '
                                   f'{", ".join(FITNESS_HEIGHTS)}')
 
     @property
@@ -95,24 +96,38 @@ _FIELDS = {f.name: f for f in dataclasses.fields(Params)}
 def params_from_mapping(values: Mapping[str, Any], base: Params | None = None,
                         source: str = 'parameters') -> Params:
     """Params from a mapping (e.g. parsed YAML); unknown keys are an error naming them."""
-    unknown = sorted(set(values) - set(_FIELDS))
+    unknown = sorted((k for k in values if k not in _FIELDS), key=repr)
     if unknown:
-        raise ModelInputError(f'{source}: unknown parameter(s) {", ".join(unknown)}; expected '
-                              f'some of {", ".join(_FIELDS)}')
+        names = ', '.join(_short(k) for k in unknown[:5]) + (', ...' if len(unknown) > 5 else '')
+        raise ModelInputError(f'{source}: unknown parameter(s) {names}; expected some of '
+                              f'{", ".join(_FIELDS)}')
     changes: dict[str, Any] = {}
     for key, value in values.items():
         expected = _FIELDS[key].type
         if expected in ('float', float):
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ModelInputError(f'{source}: {key}={value!r}: expected a number')
-            value = float(value)
+                raise ModelInputError(f'{source}: {key}={_short(value)}: expected a number')
+            try:
+                value = float(value)
+            except OverflowError:   # an int beyond the float range
+                raise ModelInputError(f'{source}: {key}={_short(value)}: expected a finite '
+                                      f'number') from None
         elif expected in ('bool', bool):
             if not isinstance(value, bool):
-                raise ModelInputError(f'{source}: {key}={value!r}: expected true or false')
+                raise ModelInputError(f'{source}: {key}={_short(value)}: expected true or false')
         elif expected in ('str', str) and not isinstance(value, str):
-            raise ModelInputError(f'{source}: {key}={value!r}: expected a string')
+            raise ModelInputError(f'{source}: {key}={_short(value)}: expected a string')
         changes[key] = value
-    return dataclasses.replace(base or Params(), **changes)
+    try:
+        return dataclasses.replace(base or Params(), **changes)
+    except ModelInputError as exc:   # a value out of range, or inconsistent with another
+        raise ModelInputError(f'{source}: {exc}') from None
+
+
+def _short(x: Any) -> str:
+    """repr(x), cut to a length a one-line message can carry."""
+    text = reprlib.repr(x)
+    return text if len(text) <= 60 else text[:57] + '...'
 
 
 def load_params(path: str | Path | None = None, **overrides: Any) -> Params:
@@ -120,19 +135,16 @@ def load_params(path: str | Path | None = None, **overrides: Any) -> Params:
 
     Without a path the package's ``config/params.yaml`` is read; ``overrides`` win over the file.
     """
-    import yaml
-
     from hop_ros.paths import config_dir
+    from hop_ros.safe_yaml import YamlFileError, load_file
 
     path = Path(path) if path is not None else config_dir() / 'params.yaml'
     try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise ModelInputError(f'{path}: cannot read parameter file ({exc.strerror})') from None
-    try:
-        data = yaml.safe_load(text) or {}
-    except yaml.YAMLError as exc:
-        raise ModelInputError(f'{path}: not valid YAML ({exc.__class__.__name__})') from None
+        data = load_file(path, what='parameter file')
+    except YamlFileError as exc:
+        raise ModelInputError(str(exc)) from None
+    if data is None:
+        data = {}
     if isinstance(data, dict) and 'params' in data:
         data = data['params']
     if not isinstance(data, dict):

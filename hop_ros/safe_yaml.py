@@ -1,0 +1,115 @@
+"""The one way hop_ros reads a YAML file a user can hand it (patterns, parameter files, metadata).
+
+``yaml.safe_load`` alone builds no objects, but it still accepts an alias bomb: a few hundred
+bytes of nested ``*aliases`` that any later walk (a repr in an error message, a copy) expands
+into gigabytes. So here a file is size-capped before it is read, aliases are refused, nesting is
+bounded, and every problem is a :class:`YamlFileError` with a short one-line message naming the
+file. A leaf module: it imports only PyYAML, so hop_ros.model can use it.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import stat
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+MAX_BYTES = 64 * 1024   # a pattern of the most genes allowed is ~15 KB, a parameter file ~1 KB
+MAX_DEPTH = 32          # nested collections; our files use 3
+_SHORT = 120            # characters of a quoted snippet or path in a message
+
+
+
+class _Loader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
+    """The safe loader (libyaml's when the wheel has it: parsing costs ~1/3 of pure Python),
+    reading ``1e-3`` and ``2.5e3`` as numbers, as YAML 1.2 and ROS parameter files do (PyYAML's
+    YAML 1.1 rules make them strings, so ``grid_step: 1e-3`` would be refused as text)."""
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$'),
+    list('-+.0123456789'))
+_LOADER = _Loader
+
+
+class YamlFileError(ValueError):
+    """A YAML input that cannot be read or is refused; the message is one short line."""
+
+
+def load_file(path: str | Path, what: str = 'YAML file', max_bytes: int = MAX_BYTES) -> Any:
+    """The document in ``path``: read at most ``max_bytes``, refused if bigger, not UTF-8,
+    not a regular file, invalid YAML, with aliases or nested deeper than MAX_DEPTH."""
+    path = Path(path)
+    try:
+        info = os.stat(path)
+        # A FIFO or a device would block or never end: only plain files are opened.
+        regular = stat.S_ISREG(info.st_mode)
+        if regular and info.st_size <= max_bytes:
+            with open(path, 'rb') as fh:
+                data = fh.read(max_bytes + 1)   # the file may have grown since the stat
+    except OSError as exc:
+        raise YamlFileError(f'{_clip(path)}: cannot read {what} ({exc.strerror or exc})') from None
+    except ValueError:   # a NUL in the path
+        raise YamlFileError(f'{_clip(repr(str(path)))}: not a valid path (expected a {what})'
+                            ) from None
+    if not regular:
+        raise YamlFileError(f'{_clip(path)}: not a regular file (expected a {what})')
+    size = info.st_size if info.st_size > max_bytes else len(data)
+    if size > max_bytes:
+        raise YamlFileError(f'{_clip(path)}: {_size(size)}: expected a {what} of at most '
+                            f'{_size(max_bytes)}')
+    return loads(data, source=str(path), what=what)
+
+
+def loads(data: str | bytes, source: str = '<string>', what: str = 'YAML document') -> Any:
+    """The document in ``data`` (checked as :func:`load_file` does, without the size cap)."""
+    source = _clip(source)
+    if isinstance(data, bytes):
+        try:
+            data = data.decode('utf-8')
+        except UnicodeDecodeError as exc:
+            raise YamlFileError(f'{source}: not a text file (byte {exc.start} is not UTF-8; '
+                                f'expected a {what})') from None
+    try:
+        _check_events(data, source)
+        return yaml.load(data, Loader=_LOADER)  # noqa: S506 - a safe loader
+    except yaml.MarkedYAMLError as exc:
+        where = f'line {exc.problem_mark.line + 1}: ' if exc.problem_mark else ''
+        raise YamlFileError(f'{source}: not valid YAML ({where}'
+                            f'{_clip(exc.problem or exc.context or "syntax error")})') from None
+    except yaml.YAMLError as exc:
+        raise YamlFileError(f'{source}: not valid YAML ({_clip(str(exc))})') from None
+    except (ValueError, OverflowError) as exc:
+        # A scalar the constructor cannot build: an int of more digits than Python converts,
+        # a timestamp such as 2024-02-30.
+        raise YamlFileError(f'{source}: not valid YAML ({_clip(str(exc))})') from None
+
+
+def _check_events(text: str, source: str) -> None:
+    """Refuse aliases and deep nesting from the event stream, before anything is built."""
+    depth = 0
+    for event in yaml.parse(text, Loader=_LOADER):
+        if isinstance(event, yaml.AliasEvent):
+            raise YamlFileError(f'{source}: line {event.start_mark.line + 1}: YAML alias '
+                                f'*{_clip(event.anchor, 20)} refused (aliases are not accepted)')
+        if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise YamlFileError(f'{source}: line {event.start_mark.line + 1}: nested deeper '
+                                    f'than {MAX_DEPTH} levels')
+        elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            depth -= 1
+
+
+def _clip(text: Any, limit: int = _SHORT) -> str:
+    text = ' '.join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
+def _size(n: int) -> str:
+    return f'{n} bytes' if n < 1024 else (f'{n / 1024:.0f} KiB' if n < 1024 ** 2
+                                          else f'{n / 1024 ** 2:.1f} MiB')
