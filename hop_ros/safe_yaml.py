@@ -83,10 +83,12 @@ def loads(data: str | bytes, source: str = '<string>', what: str = 'YAML documen
                             f'{_clip(exc.problem or exc.context or "syntax error")})') from None
     except yaml.YAMLError as exc:
         raise YamlFileError(f'{source}: not valid YAML ({_clip(str(exc))})') from None
-    except (ValueError, OverflowError) as exc:
-        # A scalar the constructor cannot build: an int of more digits than Python converts,
-        # a timestamp such as 2024-02-30.
-        raise YamlFileError(f'{source}: not valid YAML ({_clip(str(exc))})') from None
+    except (ValueError, OverflowError, TypeError, AttributeError, KeyError, IndexError) as exc:
+        # A scalar PyYAML's constructor cannot build, reported as whatever it raises: an int
+        # of more digits than Python converts (ValueError), 2024-02-30 (ValueError),
+        # '!!timestamp nope' (AttributeError), '!!bool maybe' (KeyError).
+        raise YamlFileError(f'{source}: not valid YAML (a value it cannot build: '
+                            f'{_clip(exc, 60)})') from None
 
 
 def _check_events(text: str, source: str) -> None:
