@@ -22,9 +22,9 @@ def key(fl: str, fv: str) -> str:
 
 
 def paper_tables() -> dict:
-    import yaml
+    from hop_ros.safe_yaml import load_file
 
-    data = yaml.safe_load((config_dir() / 'paper_tables.yaml').read_text(encoding='utf-8'))
+    data = load_file(config_dir() / 'paper_tables.yaml', what='table file')
     return {'table2': data['table2_optimal_activation'],
             'table3': data['table3_mean_activation']}
 

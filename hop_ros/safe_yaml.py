@@ -1,8 +1,8 @@
 """The one way hop_ros reads a YAML file a user can hand it (patterns, parameter files, metadata).
 
-``yaml.safe_load`` alone builds no objects, but it still accepts an alias bomb: a few hundred
-bytes of nested ``*aliases`` that any later walk (a repr in an error message, a copy) expands
-into gigabytes. So here a file is size-capped before it is read, aliases are refused, nesting is
+``yaml.safe_load`` alone builds only plain data, but it still accepts an alias bomb: a few
+hundred bytes of nested ``*aliases`` that any later walk (a repr in an error message, a copy)
+expands into gigabytes. So here a file is size-capped before it is read, aliases are refused, nesting is
 bounded, and every problem is a :class:`YamlFileError` with a short one-line message naming the
 file. A leaf module: it imports only PyYAML, so hop_ros.model can use it.
 """
@@ -37,7 +37,12 @@ _LOADER = _Loader
 
 
 class YamlFileError(ValueError):
-    """A YAML input that cannot be read or is refused; the message is one short line."""
+    """A YAML input that cannot be read or is refused; the message is one short line,
+    ``source: reason`` (``reason`` alone for callers that phrase their own)."""
+
+    def __init__(self, source: Any, reason: str) -> None:
+        self.source, self.reason = _clip(source), reason
+        super().__init__(f'{self.source}: {reason}')
 
 
 def load_file(path: str | Path, what: str = 'YAML file', max_bytes: int = MAX_BYTES) -> Any:
@@ -52,43 +57,44 @@ def load_file(path: str | Path, what: str = 'YAML file', max_bytes: int = MAX_BY
             with open(path, 'rb') as fh:
                 data = fh.read(max_bytes + 1)   # the file may have grown since the stat
     except OSError as exc:
-        raise YamlFileError(f'{_clip(path)}: cannot read {what} ({exc.strerror or exc})') from None
+        raise YamlFileError(path, f'cannot read {what} ({exc.strerror or exc})') from None
     except ValueError:   # a NUL in the path
-        raise YamlFileError(f'{_clip(repr(str(path)))}: not a valid path (expected a {what})'
-                            ) from None
+        raise YamlFileError(repr(str(path)), f'not a valid path (expected a {what})') from None
     if not regular:
-        raise YamlFileError(f'{_clip(path)}: not a regular file (expected a {what})')
+        raise YamlFileError(path, f'not a regular file (expected a {what})')
     size = info.st_size if info.st_size > max_bytes else len(data)
     if size > max_bytes:
-        raise YamlFileError(f'{_clip(path)}: {_size(size)}: expected a {what} of at most '
-                            f'{_size(max_bytes)}')
+        raise YamlFileError(path, f'{_size(size)}: expected a {what} of at most '
+                                  f'{_size(max_bytes)}')
     return loads(data, source=str(path), what=what)
 
 
 def loads(data: str | bytes, source: str = '<string>', what: str = 'YAML document') -> Any:
     """The document in ``data`` (checked as :func:`load_file` does, without the size cap)."""
-    source = _clip(source)
     if isinstance(data, bytes):
         try:
             data = data.decode('utf-8')
         except UnicodeDecodeError as exc:
-            raise YamlFileError(f'{source}: not a text file (byte {exc.start} is not UTF-8; '
-                                f'expected a {what})') from None
+            raise YamlFileError(source, f'not a text file (byte {exc.start} is not UTF-8; '
+                                        f'expected a {what})') from None
     try:
         _check_events(data, source)
         return yaml.load(data, Loader=_LOADER)  # noqa: S506 - a safe loader
+    except YamlFileError:
+        raise
     except yaml.MarkedYAMLError as exc:
         where = f'line {exc.problem_mark.line + 1}: ' if exc.problem_mark else ''
-        raise YamlFileError(f'{source}: not valid YAML ({where}'
-                            f'{_clip(exc.problem or exc.context or "syntax error")})') from None
+        raise YamlFileError(source, f'not valid YAML ({where}'
+                                    f'{_clip(exc.problem or exc.context or "syntax error")})'
+                            ) from None
     except yaml.YAMLError as exc:
-        raise YamlFileError(f'{source}: not valid YAML ({_clip(str(exc))})') from None
+        raise YamlFileError(source, f'not valid YAML ({_clip(exc)})') from None
     except (ValueError, OverflowError, TypeError, AttributeError, KeyError, IndexError) as exc:
         # A scalar PyYAML's constructor cannot build, reported as whatever it raises: an int
         # of more digits than Python converts (ValueError), 2024-02-30 (ValueError),
         # '!!timestamp nope' (AttributeError), '!!bool maybe' (KeyError).
-        raise YamlFileError(f'{source}: not valid YAML (a value it cannot build: '
-                            f'{_clip(exc, 60)})') from None
+        raise YamlFileError(source, f'not valid YAML (a value it cannot build: '
+                                    f'{_clip(exc, 60)})') from None
 
 
 def _check_events(text: str, source: str) -> None:
@@ -96,13 +102,14 @@ def _check_events(text: str, source: str) -> None:
     depth = 0
     for event in yaml.parse(text, Loader=_LOADER):
         if isinstance(event, yaml.AliasEvent):
-            raise YamlFileError(f'{source}: line {event.start_mark.line + 1}: YAML alias '
-                                f'*{_clip(event.anchor, 20)} refused (aliases are not accepted)')
+            raise YamlFileError(source, f'line {event.start_mark.line + 1}: YAML alias '
+                                        f'*{_clip(event.anchor, 20)} refused (aliases are not '
+                                        f'accepted)')
         if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
             depth += 1
             if depth > MAX_DEPTH:
-                raise YamlFileError(f'{source}: line {event.start_mark.line + 1}: nested deeper '
-                                    f'than {MAX_DEPTH} levels')
+                raise YamlFileError(source, f'line {event.start_mark.line + 1}: nested deeper '
+                                            f'than {MAX_DEPTH} levels')
         elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
             depth -= 1
 

@@ -13,6 +13,7 @@ from typing import Any
 
 import yaml
 
+from hop_ros import safe_yaml
 from hop_ros.bag.errors import BagError
 from hop_ros.files import atomic_write_text
 
@@ -21,6 +22,8 @@ VERSION = 9
 ROS_DISTRO = 'kilted'
 # rmw's "infinite" duration as rosbag2 writes it.
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}
+# A table of contents is ~0.5 KB per topic and per split file: this is thousands of each.
+METADATA_MAX_BYTES = 1024 * 1024
 
 
 @dataclass
@@ -97,8 +100,8 @@ def parse_qos_yaml(text: str) -> list[dict]:
     if not text or not text.strip():
         return []
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError:
+        data = safe_yaml.loads(text, source='offered_qos_profiles')
+    except safe_yaml.YamlFileError:
         return []
     return [d for d in data if isinstance(d, dict)] if isinstance(data, list) else []
 
@@ -144,13 +147,12 @@ def write_metadata(bag_dir: str | os.PathLike, meta: BagMetadata) -> Path:
 def read_metadata(bag_dir: str | os.PathLike) -> BagMetadata:
     """Parse ``bag_dir/metadata.yaml``; BagError naming the file if it is missing or malformed."""
     path = Path(bag_dir) / METADATA_FILE
+    if not path.exists():
+        raise BagError(f'{path}: no such file')
     try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except FileNotFoundError:
-        raise BagError(f'{path}: no such file') from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise BagError(f'{path}: not readable YAML ({first})') from None
+        data = safe_yaml.load_file(path, what='bag metadata file', max_bytes=METADATA_MAX_BYTES)
+    except safe_yaml.YamlFileError as exc:
+        raise BagError(f'{path}: not readable YAML ({exc.reason})') from None
     try:
         info = data['rosbag2_bagfile_information']
         topics = []

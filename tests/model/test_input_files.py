@@ -163,3 +163,18 @@ def test_a_directory_or_fifo_is_not_read(tmp_path):
     os.mkfifo(fifo)
     with pytest.raises(ModelInputError, match='not a regular file'):   # would block on open
         load_pattern(fifo)
+
+
+def test_bag_metadata_goes_through_the_same_loader(tmp_path):
+    """The other YAML the project reads from users: a bag's metadata.yaml and the QoS text in
+    its channels."""
+    from hop_ros.bag.errors import BagError
+    from hop_ros.bag.metadata import parse_qos_yaml, read_metadata
+
+    (tmp_path / 'metadata.yaml').write_text(f'rosbag2_bagfile_information: {BOMB_VALUE}\n')
+    with pytest.raises(BagError, match='alias') as err:
+        read_metadata(tmp_path)
+    assert len(str(err.value)) < MESSAGE_LIMIT
+    assert parse_qos_yaml(f'- {BOMB_VALUE}\n') == []
+    assert parse_qos_yaml('- history: keep_last\n  depth: 10\n') == [
+        {'history': 'keep_last', 'depth': 10}]
