@@ -99,6 +99,32 @@ def choice_error(name: str, value: Any, choices: Sequence[str]) -> str | None:
     return f'{name}={value!r}: expected one of {", ".join(choices)}'
 
 
+def check_parameter_overrides(node) -> None:
+    """StartupError naming the parameter overrides ``node`` received but did not declare.
+
+    rclpy (allow_undeclared_parameters off) silently drops an override nobody declares, so a
+    typo (``-p releas_height:=1.3``) would run with the default. ``node._parameter_overrides``
+    holds every override addressed to this node: ``-p`` and ``--params-file`` entries under
+    ``/**``, ``/*`` or the node's own name (rcl matches them to the node), and rclpy's
+    ``parameter_overrides=``. Call it once the node has declared its parameters (run_node does,
+    after building the node; a composing runner does the same for each node it builds).
+    """
+    import difflib
+
+    declared = sorted(node._parameters)
+    unknown = sorted(name for name in node._parameter_overrides if name not in declared)
+    if not unknown:
+        return
+    parts = []
+    for name in unknown[:5]:
+        close = difflib.get_close_matches(name, declared, n=1)
+        shown = name if len(name) <= 60 else name[:57] + '...'
+        parts.append(f'{shown!r}' + (f' (did you mean {close[0]!r}?)' if close else ''))
+    more = f' and {len(unknown) - 5} more' if len(unknown) > 5 else ''
+    raise StartupError(f'parameter{"s" if len(unknown) > 1 else ""} {", ".join(parts)}{more} '
+                       f'not declared by {node.get_name()}')
+
+
 def changed_values(params) -> dict[str, Any]:
     """{name: value} of a list of rclpy Parameters (what a set-parameters callback receives)."""
     return {p.name: p.value for p in params}
@@ -215,6 +241,7 @@ def run_node(factory: Callable[..., Any], args: Sequence[str] | None = None,
     try:
         kwargs, executor_kind = options(remove_ros_args(argv)[1:])
         node = factory(**kwargs)
+        check_parameter_overrides(node)
         executor = make_executor(executor_kind)
         executor.add_node(node)
         done = getattr(node, 'done', None)
