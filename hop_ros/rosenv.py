@@ -12,6 +12,7 @@ with this interpreter so the wheels' library path travels with their bootstrap f
 
 from __future__ import annotations
 
+import fnmatch
 import glob
 import os
 import random
@@ -77,12 +78,16 @@ def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: f
     ``proc`` must lead its own group (:func:`start` does that). The whole group is signalled, as
     Ctrl-C in a terminal does: a wrapper such as ``ros2 run`` forwards nothing and waits for the
     node it started, which must get the signal itself. Returns ``proc``'s exit code (None if even
-    SIGKILL did not reap it within kill_timeout). Leftover Fast DDS shared-memory files of a
-    process that had to be killed are removed.
+    SIGKILL did not reap it within kill_timeout). Before each escalation the Fast DDS
+    shared-memory files the group holds are noted; those it leaves behind are removed
+    (:func:`clean_shm`).
     """
-    escalated = False
+    held: dict[str, tuple[int, int]] = {}
     for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
                          (signal.SIGKILL, kill_timeout)):
+        if sig != signal.SIGINT:
+            # After death nothing tells whose files they were: look while it still holds them.
+            held.update(held_shm_files(proc.pid))
         if not _signal_group(proc, sig):
             break
         try:
@@ -94,9 +99,8 @@ def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: f
                 break
         except subprocess.TimeoutExpired:
             pass
-        escalated = True
-    if escalated:
-        clean_shm(proc.pid)
+    if held:
+        clean_shm(held)
     return proc.poll()
 
 
@@ -156,26 +160,62 @@ def _state(pid: int) -> str | None:
         return None
 
 
-def clean_shm(pid: int | None = None, min_age: float = 2.0) -> int:
-    """Remove the Fast DDS shared-memory files killed processes (such as ``pid``) left behind.
+# The names Fast DDS gives its segments, port files and their lock files in /dev/shm.
+SHM_PATTERNS = ('/dev/shm/fastdds_*', '/dev/shm/fast_datasharing*')
 
-    Fast DDS names its port lock files ``fastdds_<...>``; segments of a dead process are only
-    reclaimed by ``fastdds shm clean`` (which needs psutil). Only files that no running process
-    maps or holds open are removed, so live participants (ours or anybody's) are never touched;
-    files younger than ``min_age`` seconds are left too, since a participant that is just
-    starting has created its files but may not have mapped them yet. Returns how many went.
+
+def held_shm_files(pgid: int | None = None) -> dict[str, tuple[int, int]]:
+    """The Fast DDS files in /dev/shm that the live members of process group ``pgid`` (None:
+    every process we can see) map or hold open: {path: (st_dev, st_ino)}.
+
+    Fast DDS names carry no PID, so this is how to tell a process's files: its participant
+    segment, the ports it listens on (each with an ``_el`` lock file it keeps open) and the
+    ports and segments of others it talks to (mapped). Take it before the process dies.
     """
-    removed = 0
-    mapped = _mapped_shm_files()
-    for path in glob.glob('/dev/shm/fastdds_*') + glob.glob('/dev/shm/fast_datasharing*'):
-        name = os.path.basename(path)
-        if name in mapped:
-            continue
+    pids = (group_members(pgid) if pgid is not None
+            else [int(d) for d in os.listdir('/proc') if d.isdigit()])
+    files: dict[str, tuple[int, int]] = {}
+    for pid in pids:
         try:
-            age = time.time() - os.stat(path).st_mtime
-        except FileNotFoundError:
+            with open(f'/proc/{pid}/maps', encoding='utf-8', errors='replace') as fh:
+                lines = fh.read().splitlines()
+            fds = os.listdir(f'/proc/{pid}/fd')
+        except OSError:   # gone, or not ours to read
             continue
-        if age < min_age:
+        for line in lines:
+            # address perms offset major:minor inode path
+            fields = line.split(maxsplit=5)
+            if len(fields) == 6 and _is_fastdds(fields[5]):
+                major, minor = (int(x, 16) for x in fields[3].split(':'))
+                files[fields[5]] = (os.makedev(major, minor), int(fields[4]))
+        for fd in fds:
+            try:
+                target = os.readlink(f'/proc/{pid}/fd/{fd}')
+                if _is_fastdds(target):
+                    st = os.stat(f'/proc/{pid}/fd/{fd}')   # the open file, even if unlinked
+                    files[target] = (st.st_dev, st.st_ino)
+            except OSError:
+                continue
+    return files
+
+
+def clean_shm(files: Mapping[str, tuple[int, int]]) -> int:
+    """Remove those of ``files`` (:func:`held_shm_files` of a group taken before it was killed)
+    that the killed processes left: still the same file (not one made anew under that name),
+    ours, and mapped or held open by no live process -- so a file another participant uses, or
+    anybody else's, is never touched. Segments of a dead process are otherwise only reclaimed
+    by ``fastdds shm clean`` (which needs psutil). Returns how many went.
+    """
+    in_use = set(held_shm_files().values())
+    removed = 0
+    # Segments before their lock files, as Fast DDS itself removes them.
+    for path in sorted(files, key=lambda p: p.endswith('_el')):
+        ident = files[path]
+        try:
+            st = os.stat(path)
+        except OSError:
+            continue   # the process removed it itself
+        if (st.st_dev, st.st_ino) != tuple(ident) or st.st_uid != os.getuid() or ident in in_use:
             continue
         try:
             os.unlink(path)
@@ -185,22 +225,5 @@ def clean_shm(pid: int | None = None, min_age: float = 2.0) -> int:
     return removed
 
 
-def _mapped_shm_files() -> set[str]:
-    """Basenames of /dev/shm files that some live process maps or has open."""
-    names: set[str] = set()
-    for fd in glob.glob('/proc/[0-9]*/fd/*'):
-        try:
-            target = os.readlink(fd)
-        except OSError:
-            continue
-        if target.startswith('/dev/shm/'):
-            names.add(os.path.basename(target))
-    for maps in glob.glob('/proc/[0-9]*/maps'):
-        try:
-            with open(maps, encoding='utf-8', errors='replace') as fh:
-                for line in fh:
-                    if '/dev/shm/' in line:
-                        names.add(os.path.basename(line.split()[-1]))
-        except OSError:
-            continue
-    return names
+def _is_fastdds(path: str) -> bool:
+    return any(fnmatch.fnmatchcase(path, pattern) for pattern in SHM_PATTERNS)

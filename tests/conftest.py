@@ -59,6 +59,8 @@ class Spawner:
         self.env = env
         self.log_dir = log_dir
         self.procs: list[tuple[subprocess.Popen, Path]] = []
+        # Fast DDS files that SIGKILLed children held: {path: (st_dev, st_ino)}.
+        self.killed_files: dict[str, tuple[int, int]] = {}
 
     def __call__(self, cmd, name: str | None = None, env: dict[str, str] | None = None,
                  **kwargs) -> subprocess.Popen:
@@ -77,13 +79,30 @@ class Spawner:
                 return log.read_text(errors='replace')
         raise KeyError(proc)
 
+    def kill(self, proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
+        """SIGKILL ``proc``'s process group, as a crash would, and remove the Fast DDS files
+        it leaves (looked up while it still holds them: nothing tells afterwards)."""
+        import signal
+
+        held = rosenv.held_shm_files(proc.pid)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        status = proc.wait(timeout)
+        self.killed_files.update(held)
+        rosenv.clean_shm(held)
+        return status
+
     def stop_all(self) -> None:
+        # rosenv.stop removes what a process it had to SIGKILL left and no live process holds.
+        # The test's other participants may still have mapped some of it (the killed one's
+        # segment, its ports): once all are stopped, those files are nobody's and go too.
         for proc, _ in reversed(self.procs):
-            rosenv.stop(proc)
-        if any(proc.returncode == -9 for proc, _ in self.procs):
-            # A SIGKILLed participant leaves its Fast DDS segments; nothing of this test runs
-            # now, and files that a live process maps are never touched, so no age guard.
-            rosenv.clean_shm(min_age=0.0)
+            held = rosenv.held_shm_files(proc.pid) if proc.poll() is None else {}
+            if rosenv.stop(proc) == -9:
+                self.killed_files.update(held)
+        rosenv.clean_shm(self.killed_files)
 
 
 @pytest.fixture

@@ -166,8 +166,7 @@ def test_killed_actuator_stalls_then_resumes(tools, node_proc, spawn, observer):
     sim = node_proc('simulator', '-p', 'step_timeout:=0.5', '-p', 'release_height:=1.1',
                     '-p', 'min_subscribers:=2')
     assert tools.spin_until(executor, lambda: len(obs.apexes) >= 2)
-    act.kill()
-    act.wait(10)
+    spawn.kill(act)
     assert tools.wait_output(spawn, sim, 'lockstep stalled', executor=executor)
     stalled_at = len(obs.apexes)
 
