@@ -2,9 +2,11 @@
 
 ``yaml.safe_load`` alone builds only plain data, but it still accepts an alias bomb: a few
 hundred bytes of nested ``*aliases`` that any later walk (a repr in an error message, a copy)
-expands into gigabytes. So here a file is size-capped before it is read, aliases are refused, nesting is
-bounded, and every problem is a :class:`YamlFileError` with a short one-line message naming the
-file. A leaf module: it imports only PyYAML, so hop_ros.model can use it.
+expands into gigabytes. So here a file is size-capped before it is read, what the aliases expand
+to is counted (PyYAML's own dumper writes an alias for every object it meets twice, so benign
+ones are accepted), recursive aliases and deep nesting are refused, and every problem is a
+:class:`YamlFileError` with a short one-line message naming the file. A leaf module: it imports
+only PyYAML, so hop_ros.model can use it.
 """
 
 from __future__ import annotations
@@ -19,6 +21,10 @@ import yaml
 
 MAX_BYTES = 64 * 1024   # a pattern of the most genes allowed is ~15 KB, a parameter file ~1 KB
 MAX_DEPTH = 32          # nested collections; our files use 3
+# Nodes a document may have with its aliases expanded: a 64 KiB file holds at most ~33,000
+# ("[1,1,...]"), the largest pattern ~2,000; the 344-byte "billion laughs" 5 million. A file
+# allowed more bytes is allowed as many nodes as it could hold without aliases.
+MAX_NODES = 100_000
 _SHORT = 120            # characters of a quoted snippet or path in a message
 
 
@@ -47,7 +53,8 @@ class YamlFileError(ValueError):
 
 def load_file(path: str | Path, what: str = 'YAML file', max_bytes: int = MAX_BYTES) -> Any:
     """The document in ``path``: read at most ``max_bytes``, refused if bigger, not UTF-8,
-    not a regular file, invalid YAML, with aliases or nested deeper than MAX_DEPTH."""
+    not a regular file, invalid YAML, expanding to more than MAX_NODES nodes, with a recursive
+    alias, or nested deeper than MAX_DEPTH."""
     path = Path(path)
     try:
         info = os.stat(path)
@@ -66,10 +73,11 @@ def load_file(path: str | Path, what: str = 'YAML file', max_bytes: int = MAX_BY
     if size > max_bytes:
         raise YamlFileError(path, f'{_size(size)}: expected a {what} of at most '
                                   f'{_size(max_bytes)}')
-    return loads(data, source=str(path), what=what)
+    return loads(data, source=str(path), what=what, max_nodes=max(MAX_NODES, max_bytes // 2))
 
 
-def loads(data: str | bytes, source: str = '<string>', what: str = 'YAML document') -> Any:
+def loads(data: str | bytes, source: str = '<string>', what: str = 'YAML document',
+          max_nodes: int = MAX_NODES) -> Any:
     """The document in ``data`` (checked as :func:`load_file` does, without the size cap)."""
     if isinstance(data, bytes):
         try:
@@ -78,7 +86,7 @@ def loads(data: str | bytes, source: str = '<string>', what: str = 'YAML documen
             raise YamlFileError(source, f'not a text file (byte {exc.start} is not UTF-8; '
                                         f'expected a {what})') from None
     try:
-        _check_events(data, source)
+        _check_events(data, source, max_nodes)
         return yaml.load(data, Loader=_LOADER)  # noqa: S506 - a safe loader
     except YamlFileError:
         raise
@@ -97,21 +105,40 @@ def loads(data: str | bytes, source: str = '<string>', what: str = 'YAML documen
                                     f'{_clip(exc, 60)})') from None
 
 
-def _check_events(text: str, source: str) -> None:
-    """Refuse aliases and deep nesting from the event stream, before anything is built."""
+def _check_events(text: str, source: str, max_nodes: int) -> None:
+    """Bound what the document expands to, from the event stream, before anything is built."""
     depth = 0
+    total = 0                            # nodes so far, aliases counted expanded
+    starts: list[tuple[int, str | None]] = []   # (total, anchor) of each open collection
+    sizes: dict[str, int | None] = {}    # anchor -> nodes of its value (None: still open)
     for event in yaml.parse(text, Loader=_LOADER):
+        line = event.start_mark.line + 1
         if isinstance(event, yaml.AliasEvent):
-            raise YamlFileError(source, f'line {event.start_mark.line + 1}: YAML alias '
-                                        f'*{_clip(event.anchor, 20)} refused (aliases are not '
-                                        f'accepted)')
-        if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            if event.anchor in sizes and sizes[event.anchor] is None:
+                raise YamlFileError(source, f'line {line}: YAML alias *{_clip(event.anchor, 20)} '
+                                            f'refers to a collection that contains it')
+            total += sizes.get(event.anchor) or 1   # an unknown anchor: the composer says so
+        elif isinstance(event, yaml.ScalarEvent):
+            total += 1
+            if event.anchor is not None:
+                sizes[event.anchor] = 1
+        elif isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
             depth += 1
             if depth > MAX_DEPTH:
-                raise YamlFileError(source, f'line {event.start_mark.line + 1}: nested deeper '
-                                            f'than {MAX_DEPTH} levels')
+                raise YamlFileError(source, f'line {line}: nested deeper than {MAX_DEPTH} '
+                                            f'levels')
+            total += 1
+            starts.append((total, event.anchor))
+            if event.anchor is not None:
+                sizes[event.anchor] = None
         elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
             depth -= 1
+            start, anchor = starts.pop()
+            if anchor is not None:
+                sizes[anchor] = total - start + 1
+        if total > max_nodes:
+            raise YamlFileError(source, f'line {line}: more than {max_nodes} values with its '
+                                        f'YAML aliases expanded (an alias bomb?)')
 
 
 def _clip(text: Any, limit: int = _SHORT) -> str:

@@ -23,11 +23,11 @@ LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)    # the paper's five activation states
 N_GENES = 32                            # covers 0 ... 0.775 s, longer than any useful cycle
 RELEASE_RANGE = (1.0, 1.5)              # release heights a pattern file may name [m]
 # The grid a pattern may have [s]: from the simulator's default control period (a finer grid is
-# sampled away, and analysing it costs 1/grid_step: 1e-5 s runs for minutes) to 4 points per
-# 0.3 s stance.
+# sampled away there, and the analysis slows down faster than 1/grid_step: 0.1 ms took 30 s) to
+# 4 points per 0.3 s stance.
 GRID_STEP_RANGE = (0.001, 0.1)
-# Genes a pattern may have: 2 s on the finest grid, longer than any cycle (a stance ends within
-# 1 s, the flight from 1.5 m takes 1.1 s up and down); later genes are never used.
+# Genes a pattern may have: 2 s on the finest grid, longer than any cycle (the fall from a 1.5 m
+# apex takes 0.32 s, a stance ends within 1 s, then the rise); later genes are never used.
 MAX_GENES = 2001
 
 
@@ -90,8 +90,7 @@ def validate_pattern_fields(fl: Any, fv: Any, activation: Any, grid_step: Any,
                               f'2 ... {MAX_GENES} numbers in [0, 1]')
     if not 2 <= len(activation) <= MAX_GENES:
         raise ModelInputError(f'{source}: activation: {len(activation)} genes: expected 2 ... '
-                              f'{MAX_GENES} (a {(MAX_GENES - 1) * lo:g} s cycle on the finest '
-                              f'grid)')
+                              f'{MAX_GENES} ({(MAX_GENES - 1) * lo:g} s on the finest grid)')
     for i, a in enumerate(activation):
         if not _finite_number(a) or not 0.0 <= a <= 1.0:
             raise ModelInputError(f'{source}: activation[{i}]={_short(a)}: expected a number in '

@@ -270,7 +270,8 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
     the release height. Convergence is checked from every release height of the return map.
     With ``control_period`` everything but CEL is of the sampled-control model.
     ``progress(stage, done, total)`` is told where the work is (stages: ANALYSIS_STAGES); the
-    cost grows as 1 / grid_step (RK4 steps on the grid), seconds on the finest grid allowed.
+    cost grows at least as 1 / grid_step (RK4 steps on the grid): seconds on the finest grid
+    a pattern may have.
     """
     report = progress or (lambda stage, done, total: None)
     params = params or Params()

@@ -148,21 +148,40 @@ class Fuzzer:
         return self.rng.choice(docs)
 
     def _aliases(self):
+        """Aliases that make a document malformed: a bomb, a recursive or undefined alias, or
+        a value copied by alias into a field of another type (benign aliases are valid)."""
+        rng = self.rng
         pairs = self.base()
-        i, j = self.rng.sample(range(len(pairs)), 2) if len(pairs) > 1 else (0, 0)
-        if i == j:
-            pairs.append(('anchor_holder', '&x 1.0'))
-            pairs[i] = (pairs[i][0], '*x')
+        pick = rng.random()
+        bomb = '[' + ', '.join(f'&{k} [{", ".join([f"*{p}"] * 9 if p else ["lol"] * 9)}]'
+                               for k, p in zip('abcdefg', ['', *'abcdef'])) + ']'
+        i = rng.randrange(len(pairs))
+        if pick < 0.3:
+            pairs[i] = (pairs[i][0], bomb)
+        elif pick < 0.45:
+            pairs[i] = (pairs[i][0], rng.choice(('&r [1.0, *r]', '&r {a: *r}', '&r [[*r]]')))
+        elif pick < 0.6:
+            pairs[i] = (pairs[i][0], '*undefined')
+        elif pick < 0.85:
+            # A string (anchored) copied into a number field, or a number into a string field.
+            if self.kind == 'params':
+                pairs.insert(0, ('fitness_height', '&x apex'))
+                pairs.append((rng.choice(('m', 'g', 'Fmax')), '*x'))
+            else:
+                src, dst = rng.choice((('fl', 'grid_step'), ('fv', 'release_height'),
+                                       ('grid_step', 'fl'), ('activation', 'release_height'),
+                                       ('release_height', 'activation')))
+                keys = [k for k, _ in pairs]
+                a, b = keys.index(src), keys.index(dst)
+                if a > b:   # the anchor must come first
+                    pairs[a], pairs[b] = pairs[b], pairs[a]
+                    keys = [k for k, _ in pairs]
+                    a, b = keys.index(src), keys.index(dst)
+                pairs[a] = (src, f'&x {pairs[a][1]}')
+                pairs[b] = (dst, '*x')
         else:
-            pairs[i] = (pairs[i][0], f'&x {pairs[i][1]}')
-            pairs[j] = (pairs[j][0], '*x')
-        if self.rng.random() < 0.3:
-            bomb = '[' + ', '.join(f'&{k} [{", ".join([f"*{p}"] * 9 if p else ["lol"] * 9)}]'
-                                   for k, p in zip('abcdefg', ['', *'abcdef'])) + ']'
-            pairs = [(k, v.replace('*x', bomb).replace('&x ', '')) for k, v in pairs]
-        if self.rng.random() < 0.2:
-            return self.render(pairs) + 'base: &b {m: 80.0}\nmerged:\n  <<: *b\n'
-        return self.render(pairs, wrap=False) if self.kind == 'params' else self.render(pairs)
+            return self.render(pairs) + f'base: &b {bomb}\nmerged:\n  <<: *b\n'
+        return self.render(pairs)
 
     def _deep(self):
         depth = self.rng.choice((33, 100, 1000, 20_000))

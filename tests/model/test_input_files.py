@@ -131,9 +131,24 @@ def test_oversized_files_are_refused_before_they_are_parsed(tmp_path):
 def test_alias_bomb_through_the_cli_is_one_short_line(tmp_path):
     pattern = write(tmp_path, BOMB + 'fl: *g\n')
     assert_one_line_exit_2(run_cli('analyze', str(pattern)), 'alias')
-    params = write(tmp_path, 'params:\n  L0: &x 1.0\n  m: *x\n', 'params.yaml')
+    params = write(tmp_path, f'params:\n  m: {BOMB_VALUE}\n', 'params.yaml')
     assert_one_line_exit_2(run_cli('analyze', str(pattern_path('hill', 'hill')), '--params',
                                    str(params)), 'alias')
+
+
+def test_benign_aliases_are_read(tmp_path):
+    """PyYAML's own dumper writes an anchor and an alias for an object met twice (two equal
+    QoS profiles of a bag channel): what aliases expand to is bounded, not aliases as such."""
+    from hop_ros.bag.metadata import INFINITE, parse_qos_yaml, qos_yaml
+
+    profile = {'history': 'keep_last', 'depth': 10, 'deadline': dict(INFINITE)}
+    text = qos_yaml([profile, profile])
+    assert '*id001' in text
+    assert parse_qos_yaml(text) == [profile, profile]
+    params = load_params(write(tmp_path, 'params:\n  K: &x 1.5\n  N: *x\n', 'params.yaml'))
+    assert params.K == params.N == 1.5
+    with pytest.raises(ModelInputError, match='refers to a collection that contains it'):
+        load_pattern(write(tmp_path, pattern_text() + 'provenance: &p {self: *p}\n'))
 
 
 # -- row 4: binary files -----------------------------------------------------------------------
