@@ -22,6 +22,7 @@ from typing import Any
 
 import yaml
 
+from hop_ros import safe_yaml
 from hop_ros.bag.errors import BagError
 from hop_ros.files import atomic_write_text
 from hop_ros.interfaces import Qos
@@ -207,8 +208,8 @@ def parse_qos_yaml(text: str) -> list[dict]:
     if not text or not text.strip():
         return []
     try:
-        data = _parse_yaml(text.encode('utf-8'), 'offered_qos_profiles')
-    except BagError:
+        data = safe_yaml.loads(text, source='offered_qos_profiles')
+    except safe_yaml.YamlFileError:
         return []
     return [d for d in data if isinstance(d, dict)] if isinstance(data, list) else []
 
@@ -272,27 +273,22 @@ def rosbag2_record(meta: BagMetadata) -> dict[str, str]:
 
 
 def _parse_yaml(data: bytes, source: str) -> Any:
-    """A YAML document a user may hand us: UTF-8, no aliases (an alias bomb expands without
-    bound), at most MAX_METADATA_BYTES; a BagError with one short line otherwise."""
+    """A YAML document a user may hand us, through the one safe loader (aliases bounded, UTF-8,
+    nesting limited), at most MAX_METADATA_BYTES; a BagError with one short line otherwise."""
     if len(data) > MAX_METADATA_BYTES:
         raise BagError(f'{source}: {len(data)} bytes, more than the {MAX_METADATA_BYTES} a '
                        'metadata file may have')
     try:
-        text = data.decode('utf-8')
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
-            if isinstance(event, yaml.AliasEvent):
-                raise BagError(f'{source}: YAML aliases are not allowed in bag metadata')
-        return yaml.safe_load(text)
-    except UnicodeDecodeError as exc:
-        raise BagError(f'{source}: not a text file (byte {exc.start} is not UTF-8)') from None
-    except yaml.YAMLError as exc:
-        first = str(exc).strip().splitlines()[0][:120] if str(exc).strip() else 'syntax error'
-        raise BagError(f'{source}: not readable YAML ({first})') from None
+        return safe_yaml.loads(data, source=source, what='bag metadata file')
+    except safe_yaml.YamlFileError as exc:
+        raise BagError(f'{source}: not readable YAML ({exc.reason})') from None
 
 
 def read_metadata(bag_dir: str | os.PathLike) -> BagMetadata:
     """Parse ``bag_dir/metadata.yaml``; BagError naming the file if it is missing or malformed."""
     path = Path(bag_dir) / METADATA_FILE
+    if not path.exists():
+        raise BagError(f'{path}: no such file')
     try:
         with open(path, 'rb') as fh:
             data = fh.read(MAX_METADATA_BYTES + 1)

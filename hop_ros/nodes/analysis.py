@@ -24,7 +24,8 @@ from hop_ros.model.apex_pairs import ApexPairs, windowed_fit
 from hop_ros.interfaces import (ANALYSIS, APEX_TOPIC, COMPRESSIONS, EVENT_KINDS, EVENT_QOS,
                                 EVENT_TOPIC, PAIRS_TOPIC, RETURN_MAP_FIELDS, RETURN_MAP_TOPIC,
                                 TOPIC_TYPES)
-from hop_ros.nodes.common import declare_float, declare_int, declare_string, profile, stamp_ns
+from hop_ros.nodes.common import (check_parameter_overrides, declare_float, declare_int,
+                                  declare_string, profile, stamp_ns)
 
 BAG_POLL_PERIOD = 0.5  # [s] wall time; only bounds how long a written apex waits in a chunk
 
@@ -50,6 +51,8 @@ class AnalysisNode(Node):
             'Only pairs with |y_n - yfix| <= this [m] enter the fit; the return map is only '
             'locally linear, and S is its slope at the fixed point (0 = use every pair).')
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        # Before the bag exists: a misspelt parameter must not leave an empty bag behind.
+        check_parameter_overrides(self)
 
         self._pairs = ApexPairs()
         self._estimate = None

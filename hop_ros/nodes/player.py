@@ -31,7 +31,7 @@ from hop_ros.bag.metadata import replay_qos
 from hop_ros.bag.reader import TopicSpec, bag_topics, read_bag
 from hop_ros.bag.typesupport import import_message_type
 from hop_ros.interfaces import CLOCK_TOPIC, PLAYER
-from hop_ros.nodes.common import descriptor, flush, profile
+from hop_ros.nodes.common import check_parameter_overrides, descriptor, flush, profile
 
 # A KEEP_ALL writer refuses a sample while its history is full of unacknowledged ones: wait
 # this long, then offer it again (the subscriber is catching up).
@@ -52,6 +52,7 @@ class Player(Node):
     def __init__(self, **kwargs):
         super().__init__(PLAYER, **kwargs)
         self._declare()
+        check_parameter_overrides(self)
         p = {n: self.get_parameter(n).value for n in (
             'bag', 'rate', 'loop', 'topics', 'start_offset', 'clock', 'delay',
             'wait_for_subscribers', 'wait_timeout', 'allow_truncated', 'qos_depth')}

@@ -47,7 +47,7 @@ from hop_ros.bag.recording import Recording, absolute_topic, receive_time_ns
 from hop_ros.bag.typesupport import import_message_type
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from hop_ros.interfaces import RECORDER, SUITE_TOPICS
-from hop_ros.nodes.common import declare_string, descriptor
+from hop_ros.nodes.common import check_parameter_overrides, declare_string, descriptor
 
 QOS_HISTORIES = ('keep_all', 'keep_last')
 _GLOB = '*?['
@@ -129,6 +129,8 @@ class Recorder(Node):
     def __init__(self, **kwargs):
         super().__init__(RECORDER, **kwargs)
         self._declare()
+        # Before the bag exists: a misspelt parameter must not leave an empty bag behind.
+        check_parameter_overrides(self)
         p = self._params()
         # Checked before anything is created: a bad name leaves no bag directory behind.
         self._patterns = [_check_topic(t, self.get_namespace())

@@ -41,7 +41,7 @@ def _ranged(kind, lo=None, hi=None, lo_open=False, what=''):
 
 def _node_param(text: str) -> tuple[str, str, Any]:
     """``NODE.NAME=VALUE`` (VALUE parsed as YAML, like ``-p NAME:=VALUE``)."""
-    import yaml
+    from hop_ros import safe_yaml
 
     head, sep, value = text.partition('=')
     node, dot, name = head.partition('.')
@@ -49,8 +49,8 @@ def _node_param(text: str) -> tuple[str, str, Any]:
         raise argparse.ArgumentTypeError(
             f'{text!r}: expected NODE.NAME=VALUE with NODE one of {", ".join(LOOP_NODES)}')
     try:
-        parsed = yaml.safe_load(value) if len(value) < 1000 else value
-    except yaml.YAMLError:
+        parsed = safe_yaml.loads(value, source=text)
+    except safe_yaml.YamlFileError:
         parsed = value
     return node, name, parsed
 

@@ -8,7 +8,6 @@ becoming visible to anybody. Side effects are avoided: the analysis node is buil
 
 from __future__ import annotations
 
-import difflib
 import os
 from collections.abc import Mapping
 from typing import Any
@@ -18,8 +17,6 @@ from hop_ros.suite.config import UsageError
 
 # Parameters whose value would do something when a node is built (open a file).
 SIDE_EFFECTS = {ANALYSIS: {'output': ''}}
-# rclpy's own parameters, which every node has.
-ROS_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
 
 
 def node_classes() -> dict[str, type]:
@@ -38,7 +35,7 @@ def check_nodes(node_params: Mapping[str, Mapping[str, Any]], namespace: str = '
     import rclpy.logging
     from rclpy.parameter import Parameter
 
-    from hop_ros.nodes.common import one_line, user_errors
+    from hop_ros.nodes.common import check_parameter_overrides, one_line, user_errors
 
     saved = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
@@ -61,34 +58,20 @@ def check_nodes(node_params: Mapping[str, Mapping[str, Any]], namespace: str = '
                 overrides = [Parameter(k, value=v) for k, v in values.items()]
             except (TypeError, ValueError) as exc:
                 raise UsageError(f'-p {name}...: {one_line(exc)}') from None
+            node = None
             try:
                 node = cls(context=context, namespace=namespace or None,
                            parameter_overrides=overrides, start_parameter_services=False,
                            enable_rosout=False)
+                check_parameter_overrides(node)
             except user_errors() as exc:
                 raise UsageError(f'{name}: {one_line(exc)}') from None
-            try:
-                unknown = unknown_parameter(node, values)
             finally:
-                node.destroy_node()
-            if unknown:
-                raise UsageError(f'{name}: {unknown}')
+                if node is not None:
+                    node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
 
 
 def _logger_name(node: str, namespace: str) -> str:
     return '.'.join([p for p in namespace.split('/') if p] + [node])
-
-
-def unknown_parameter(node, names) -> str | None:
-    """The complaint about the first of ``names`` that ``node`` does not declare, if any."""
-    declared = set(node._parameters) - ROS_PARAMETERS  # noqa: SLF001 - rclpy keeps them there
-    for name in names:
-        if name not in declared and name not in ROS_PARAMETERS:
-            close = difflib.get_close_matches(name, sorted(declared), n=1)
-            hint = f'; did you mean {close[0]!r}?' if close else ''
-            return (f'{name!r} is not a parameter of {node.get_name()}{hint} '
-                    f'(`ros2 param list` on a running node lists them)')
-    return None
-
