@@ -51,6 +51,7 @@ class AnalysisNode(Node):
             'Only pairs with |y_n - yfix| <= this [m] enter the fit; the return map is only '
             'locally linear, and S is its slope at the fixed point (0 = use every pair).')
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._bag = None
         # Before the bag exists: a misspelt parameter must not leave an empty bag behind.
         check_parameter_overrides(self)
 
@@ -62,7 +63,6 @@ class AnalysisNode(Node):
         self._pairs_pub = self.create_publisher(Float64MultiArray, PAIRS_TOPIC, events)
         self._map_pub = self.create_publisher(Float64MultiArray, RETURN_MAP_TOPIC, events)
 
-        self._bag = None
         if self._output:
             # Imported here: the bag package (mcap) is only needed when recording.
             from hop_ros.bag.recording import Recording

@@ -326,10 +326,12 @@ class Recorder(Node):
         executor.spin_until_future_complete(Future(), timeout_sec=self.drain_time)
 
     def destroy_node(self) -> None:
-        # A bag is only complete (summary, metadata.yaml) once closed.
-        self._drain()
-        self.close_bag()
-        self._readers_node.destroy_node()
+        # A bag is only complete (summary, metadata.yaml) once closed. A recorder refused while
+        # it started (a bad parameter) has neither bag nor readers.
+        if hasattr(self, 'recording'):
+            self._drain()
+            self.close_bag()
+            self._readers_node.destroy_node()
         super().destroy_node()
 
     def close_bag(self) -> None:

@@ -138,11 +138,12 @@ def test_alias_bomb_through_the_cli_is_one_short_line(tmp_path):
 
 def test_benign_aliases_are_read(tmp_path):
     """PyYAML's own dumper writes an anchor and an alias for an object met twice (two equal
-    QoS profiles of a bag channel): what aliases expand to is bounded, not aliases as such."""
-    from hop_ros.bag.metadata import INFINITE, parse_qos_yaml, qos_yaml
+    QoS profiles of a bag channel, as other tools write them): what aliases expand to is
+    bounded, not aliases as such."""
+    from hop_ros.bag.metadata import INFINITE, parse_qos_yaml
 
     profile = {'history': 'keep_last', 'depth': 10, 'deadline': dict(INFINITE)}
-    text = qos_yaml([profile, profile])
+    text = yaml.safe_dump([profile, profile])
     assert '*id001' in text
     assert parse_qos_yaml(text) == [profile, profile]
     params = load_params(write(tmp_path, 'params:\n  K: &x 1.5\n  N: *x\n', 'params.yaml'))

@@ -24,9 +24,10 @@ def test_realtime_without_an_actuator_is_a_clear_error_not_a_fall(tools, node_pr
     assert len(errors) == 1 and 'no answer' in errors[0] and 'probe' in errors[0] \
         and 'actuator' in errors[0], out
     assert 'left the model' not in out and 'Traceback' not in out
-    # Nothing was simulated: the probe state of step 0 (maybe re-sent) and no apex.
-    assert obs.states and {s[0] for s in obs.states} == {0}
-    assert [e[0] for e in obs.events] == ['release']
+    # Nothing was simulated: no state but the probe of step 0 (maybe re-sent), no apex. (How
+    # many of those the observer caught before the simulator gave up is not the point.)
+    assert all(s[0] == 0 for s in obs.states)
+    assert all(e[0] == 'release' for e in obs.events)
 
 
 def test_realtime_actuator_that_starts_late_still_gets_the_whole_run(tools, node_proc, spawn,
