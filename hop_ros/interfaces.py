@@ -17,6 +17,8 @@ ACTIVATION_PATTERN = 'activation_pattern'
 ANALYSIS = 'analysis'
 RECORDER = 'recorder'
 PLAYER = 'player'
+VISUALIZER = 'visualizer'
+BRIDGE = 'bridge'
 # The hopping loop: what `hop-ros suite` starts.
 LOOP_NODES = (SIMULATOR, ACTUATOR, ACTIVATION_PATTERN, ANALYSIS)
 SUITE_RUNNER = 'hop_suite'
@@ -34,6 +36,10 @@ ACTIVATION_STAMPED_TOPIC = 'muscle/activation_stamped'
 PAIRS_TOPIC = 'analysis/pairs'
 RETURN_MAP_TOPIC = 'analysis/return_map'
 DIAGNOSTICS_TOPIC = '/diagnostics'
+# What viewers read: markers for a 3D panel / RViz, and the joint state robot tools expect
+# (joint_state_broadcaster's topic, absolute as ROS has it).
+MARKERS_TOPIC = 'hopper/markers'
+JOINT_STATES_TOPIC = '/joint_states'
 RESET_SERVICE = 'hopper/reset'
 
 # Message type of every topic above (rosbag2's "pkg/msg/Name" form).
@@ -49,6 +55,8 @@ TOPIC_TYPES = {
     PAIRS_TOPIC: 'std_msgs/msg/Float64MultiArray',
     RETURN_MAP_TOPIC: 'std_msgs/msg/Float64MultiArray',
     DIAGNOSTICS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+    MARKERS_TOPIC: 'visualization_msgs/msg/MarkerArray',
+    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
 }
 RESET_SERVICE_TYPE = 'std_srvs/srv/Trigger'
 
@@ -90,10 +98,18 @@ MAX_RUN_HOPS = 5_000
 # The run's description: one durable sample, the latest.
 RUN_INFO_QOS = Qos(depth=1, transient_local=True)
 DIAGNOSTICS_QOS = Qos(depth=10)
+# The picture of the hopper: the latest one durable, so a viewer that opens after a run ended
+# still shows its final state (a volatile RViz/Foxglove subscriber is compatible with it).
+MARKERS_QOS = Qos(depth=1, transient_local=True)
+# Decimated to a viewer's rate: a shallow queue, nothing of it matters once newer arrived.
+JOINT_STATES_QOS = Qos(depth=10)
+# Foxglove WebSocket (the bridge node): the port Foxglove's app and foxglove_bridge default to.
+FOXGLOVE_PORT = 8765
 
 # The topics the suite publishes (the recorder's default selection); 'analysis/*' is a glob.
 SUITE_TOPICS = (CLOCK_TOPIC, STATE_TOPIC, RUN_INFO_TOPIC, APEX_TOPIC, EVENT_TOPIC,
-                ACTIVATION_TOPIC, FORCE_TOPIC, DIAGNOSTICS_TOPIC, 'analysis/*')
+                ACTIVATION_TOPIC, FORCE_TOPIC, DIAGNOSTICS_TOPIC, 'analysis/*', MARKERS_TOPIC,
+                JOINT_STATES_TOPIC)
 
 # --- choices (the muscle laws are the model's: hop_ros.model.muscle.LAWS) ---------------------------
 MODES = ('lockstep', 'realtime')
