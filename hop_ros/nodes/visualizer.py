@@ -1,8 +1,8 @@
 """visualizer: the hopper as markers for a 3D view (Foxglove, RViz) and as ``/joint_states``.
 
 A passive listener of the loop: the ``hopper/state`` and ``muscle/force`` callbacks only keep the
-latest sample (best effort, depth 1: the simulator never waits for this node, and nothing is
-deserialised twice), and a timer on the *steady* wall clock -- never the simulation clock, which
+latest sample (depth 1: a KEEP_LAST publisher never waits for this node; reliable, so the last
+sample of a run is never lost), and a timer on the *steady* wall clock -- never the simulation clock, which
 runs faster than real time in lockstep -- publishes at most ``rate`` Hz, and only when a new state
 came in since the last picture, so the final state of a run is always the last one shown.
 
@@ -55,9 +55,9 @@ LABEL_RGBA = (1.0, 1.0, 1.0, 1.0)
 LEG_IDLE_RGBA = (0.25, 0.45, 0.9, 1.0)   # no muscle force
 LEG_FULL_RGBA = (0.9, 0.15, 0.1, 1.0)    # max_force and above
 
-# Passive and latest-only: a late or lost sample is replaced by the next one anyway.
+# Passive and latest-only: a sample not yet drawn is replaced by the next one.
 LATEST_ONLY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.BEST_EFFORT)
+                         reliability=ReliabilityPolicy.RELIABLE)
 
 
 def leg_color(force: float, max_force: float) -> tuple[float, float, float, float]:
