@@ -12,7 +12,7 @@ import math
 import sys
 from pathlib import Path
 
-from hop_ros import suite
+from hop_ros import plot, suite
 from hop_ros.bag import cli as bag_cli
 from hop_ros.bag.errors import BagError
 from hop_ros.model.activation import RELEASE_RANGE
@@ -164,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     suite.register(sub)
     bag_cli.register(sub)
+    plot.register(sub)
     return parser
 
 

@@ -283,3 +283,13 @@ def test_foxglove_layout_paths_exist_in_a_recorded_run(recorded_run):
         assert all(isinstance(v, float) and np.isfinite(v) for v in values), path
     for topic in layout['configById']['3D!hopper']['topics']:
         assert topic in topics
+
+
+def test_plot_of_the_recorded_run_pairs_apexes_as_the_analysis_node(recorded_run, tmp_path):
+    from hop_ros.plot import plot_run, read_run
+    data = read_run(recorded_run)
+    live = [list(m.decode().data) for m in read_bag(recorded_run, topics=['/analysis/pairs'])]
+    assert [[x, y] for x, y, _ in data.pairs] == live and len(live) == HOPS
+    assert [p[2] for p in data.pairs] == [True] + [False] * (HOPS - 1)   # after the one drop
+    out = plot_run(data, tmp_path / 'run.png')
+    assert out.read_bytes()[:4] == b'\x89PNG'
