@@ -12,6 +12,8 @@ NODES = {
     'analysis': 'hop_ros.nodes.analysis:main',
     'recorder': 'hop_ros.nodes.recorder:main',
     'player': 'hop_ros.nodes.player:main',
+    'visualizer': 'hop_ros.nodes.visualizer:main',
+    'bridge': 'hop_ros.nodes.bridge:main',
 }
 
 setup(

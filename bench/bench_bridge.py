@@ -6,6 +6,7 @@ Each run starts the loop's four node processes (simulator, actuator, activation_
 analysis; their config files) in a ROS domain of its own, plus, depending on the setup:
 
 * ``loop``     -- nothing else;
+* ``visualizer`` -- the visualizer node (markers and /joint_states at 30 Hz), no bridge;
 * ``bridge``   -- the bridge node, no client connected;
 * ``client``   -- the bridge and a WebSocket client (this process) subscribed to every channel,
   reading as fast as it can, as the Foxglove app does;
@@ -14,8 +15,8 @@ analysis; their config files) in a ROS domain of its own, plus, depending on the
 * ``stalled``  -- the bridge and a client subscribed to every channel that never reads (the
   viewer froze: TCP backpressure, the SDK's per-client queue fills and drops).
 
-For each setup with a bridge, the bridge process's CPU time over the run is printed as a share
-of one core: the cost of serving, less noisy than the RTF on a shared machine.
+For each setup, the added process's (bridge or visualizer) CPU time over the run is printed as
+a share of one core: its cost, less noisy than the RTF on a shared machine.
 
 The simulator runs ``--hops`` apexes and reports its stepping rate; RTF = sim time / wall time
 = steps/s x Ts. The setups alternate within each round so that they share the machine's load
@@ -47,7 +48,7 @@ from _foxglove_client import FoxgloveClient  # noqa: E402
 from websockets.exceptions import ConnectionClosed  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
 
-SETUPS = ('loop', 'bridge', 'client', 'layout', 'stalled')
+SETUPS = ('loop', 'visualizer', 'bridge', 'client', 'layout', 'stalled')
 LOOP = ('actuator', 'activation_pattern', 'analysis')
 FINISHED = re.compile(r'run finished: .* \(step (\d+); ([\d.]+) s wall, (\d+) steps/s\)')
 SERVING = re.compile(r'on ws://[\d.]+:(\d+)')
@@ -131,25 +132,30 @@ def run_once(setup: str, hops: int, max_rate: float, timeout: float, workdir: Pa
         for node in LOOP:
             start(node)
         after = list(LOOP)
-        if setup != 'loop':
+        extra = None
+        if setup == 'visualizer':
+            extra, _ = start('visualizer')
+            after.append('visualizer')
+        elif setup != 'loop':
             bridge, bridge_log = start('bridge', '-p', 'port:=0', '-p', f'max_rate:={max_rate}')
             port = int(_wait_text(bridge_log, SERVING, 30, bridge).group(1))
+            extra = bridge
         if setup in ('client', 'layout', 'stalled'):
             after.append('bridge')   # it subscribes hopper/state once the viewer asks for it
             viewer = Viewer(port, stalled=setup == 'stalled',
                             topics=layout_topics() if setup == 'layout' else None)
             viewer.start()
-        cpu0 = _cpu_seconds(bridge.pid) if setup != 'loop' else 0.0
+        cpu0 = _cpu_seconds(extra.pid) if extra is not None else 0.0
         sim, sim_log = start('simulator', '-p', f'max_hops:={hops}',
                              '-p', f'start_after_nodes:=[{", ".join(after)}]')
         sim.wait(timeout)
         match = _wait_text(sim_log, FINISHED, 1, sim)
         result = {'setup': setup, 'steps': int(match.group(1)), 'wall': float(match.group(2)),
                   'rtf': int(match.group(3)) * TS}
-        if setup != 'loop':
-            # The bridge's CPU over the run (start gate to exit, a little more than the
-            # stepping) as a share of one core.
-            result['bridge_cpu'] = (_cpu_seconds(bridge.pid) - cpu0) / result['wall']
+        if extra is not None:
+            # Its CPU over the run (start gate to exit, a little more than the stepping) as a
+            # share of one core.
+            result['cpu'] = (_cpu_seconds(extra.pid) - cpu0) / result['wall']
         if viewer is not None and setup == 'client':
             viewer.stop.set()
             viewer.join(5)
@@ -184,9 +190,8 @@ def main(argv=None) -> int:
             for setup in args.setups:
                 res = run_once(setup, args.hops, args.max_rate, args.timeout, Path(tmp))
                 results[setup].append(res)
-                cpu = (f', bridge {100 * res["bridge_cpu"]:.0f} % of a core'
-                       if 'bridge_cpu' in res else '')
-                print(f'round {r + 1} {setup:<8} RTF {res["rtf"]:.3f} '
+                cpu = f', it used {100 * res["cpu"]:.0f} % of a core' if 'cpu' in res else ''
+                print(f'round {r + 1} {setup:<10} RTF {res["rtf"]:.3f} '
                       f'({res["steps"]} steps in {res["wall"]:.2f} s wall{cpu})', flush=True)
     print(f'\nmedian lockstep RTF over {args.rounds} rounds ({args.hops} hops each, '
           f'max_rate {args.max_rate:g} Hz):')
@@ -194,9 +199,9 @@ def main(argv=None) -> int:
     for setup, runs in results.items():
         med = statistics.median(r['rtf'] for r in runs)
         ratio = f'  x{med / base:.3f} of loop' if base else ''
-        cpu = [r['bridge_cpu'] for r in runs if 'bridge_cpu' in r]
-        cpu = f'  bridge {100 * statistics.median(cpu):.0f} % of a core' if cpu else ''
-        print(f'  {setup:<8} {med:.3f}{ratio}{cpu}')
+        cpu = [r['cpu'] for r in runs if 'cpu' in r]
+        cpu = f'  (it: {100 * statistics.median(cpu):.0f} % of a core)' if cpu else ''
+        print(f'  {setup:<10} {med:.3f}{ratio}{cpu}')
     client_runs = [r['per_second'] for r in results.get('client', []) if 'per_second' in r]
     if client_runs:
         print('\nclient: messages received per second of wall time while the loop stepped '

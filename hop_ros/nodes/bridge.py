@@ -117,8 +117,8 @@ class BridgeNode(Node):
             'Topics to serve (globs allowed; empty = every topic of the graph).',
             ptype=ParameterType.PARAMETER_STRING_ARRAY)).value if p]
         max_rate = declare_float(self, 'max_rate', 100.0, 0.0, 1e6,
-                                 'Most messages per second of wall time per volatile topic and '
-                                 'client (0 = every message).', read_only=True)
+                                 'Most messages per second of wall time per volatile topic '
+                                 '(0 = every message).', read_only=True)
         backlog = declare_int(self, 'backlog', 65536, 16, 10_000_000,
                               'Outgoing messages queued per client before the oldest is '
                               'dropped (the SDK\'s message_backlog_size).', read_only=True)

@@ -1,8 +1,9 @@
 """visualizer: the hopper as markers for a 3D view (Foxglove, RViz) and as ``/joint_states``.
 
 A passive listener of the loop: the ``hopper/state`` and ``muscle/force`` callbacks only keep the
-latest sample (depth 1: a KEEP_LAST publisher never waits for this node; reliable, so the last
-sample of a run is never lost), and a timer on the *steady* wall clock -- never the simulation clock, which
+latest sample as the raw bytes (deserialising every 1 kHz message would cost more than the
+rest of this node; depth 1: a KEEP_LAST publisher never waits for this node; reliable, so the
+last sample of a run is never lost), and a timer on the *steady* wall clock -- never the simulation clock, which
 runs faster than real time in lockstep -- publishes at most ``rate`` Hz, and only when a new state
 came in since the last picture, so the final state of a run is always the last one shown.
 
@@ -25,6 +26,7 @@ import sys
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -99,8 +101,9 @@ class VisualizerNode(Node):
         self._L0 = rest_length or params.L0
         self._max_force = max_force or params.Fmax
 
-        self._state: JointState | None = None   # latest hopper/state
-        self._force = 0.0                        # latest muscle force [N]
+        self._state: bytes | None = None         # latest hopper/state (CDR)
+        self._force: bytes | None = None         # latest muscle/force (CDR)
+        self._force_value = 0.0                  # its muscle force [N]
         self._fresh = False                      # a state came in since the last picture
         self._cleared = False                    # the first picture starts with DELETEALL
         self._markers = self._make_markers()
@@ -111,8 +114,8 @@ class VisualizerNode(Node):
         self._joint_pub = (self.create_publisher(JointState, JOINT_STATES_TOPIC,
                                                  profile(JOINT_STATES_QOS))
                            if self._joint_states else None)
-        self.create_subscription(JointState, STATE_TOPIC, self._on_state, LATEST_ONLY)
-        self.create_subscription(JointState, FORCE_TOPIC, self._on_force, LATEST_ONLY)
+        self.create_subscription(JointState, STATE_TOPIC, self._on_state, LATEST_ONLY, raw=True)
+        self.create_subscription(JointState, FORCE_TOPIC, self._on_force, LATEST_ONLY, raw=True)
         self.create_timer(1.0 / rate, self._draw, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f'drawing {STATE_TOPIC} on {MARKERS_TOPIC} (frame {GROUND_FRAME}, L0 = '
@@ -121,13 +124,12 @@ class VisualizerNode(Node):
 
     # -- the cheap side: called at the loop's rate ---------------------------------------------
 
-    def _on_state(self, msg: JointState) -> None:
-        self._state = msg
+    def _on_state(self, data: bytes) -> None:
+        self._state = data
         self._fresh = True
 
-    def _on_force(self, msg: JointState) -> None:
-        if len(msg.effort):
-            self._force = float(msg.effort[0])
+    def _on_force(self, data: bytes) -> None:
+        self._force = data
 
     # -- the picture: at most `rate` Hz ---------------------------------------------------------
 
@@ -135,7 +137,11 @@ class VisualizerNode(Node):
         if not self._fresh:
             return
         self._fresh = False
-        msg = self._state
+        msg = deserialize_message(self._state, JointState)
+        if self._force is not None:
+            force = deserialize_message(self._force, JointState)
+            if len(force.effort):
+                self._force_value = float(force.effort[0])
         if not (len(msg.position) and math.isfinite(msg.position[0])):
             self.get_logger().warning(
                 f'{STATE_TOPIC}: position={list(msg.position)!r}: expected [y] with a finite '
@@ -183,13 +189,13 @@ class VisualizerNode(Node):
         # A cylinder is centred on its pose, its axis along z: from the contact point to the mass.
         leg.pose.position.z = (foot_z + y) / 2.0
         leg.scale.z = max(y - foot_z, 1e-6)
-        _rgba(leg, leg_color(self._force, self._max_force))
+        _rgba(leg, leg_color(self._force_value, self._max_force))
         m[FOOT_NS].pose.position.z = foot_z
         _rgba(m[FOOT_NS], FOOT_CONTACT_RGBA if foot_z == 0.0 else FOOT_FLIGHT_RGBA)
         m[MASS_NS].pose.position.z = y
         label = m[LABEL_NS]
         label.pose.position.z = y + LABEL_OFFSET
-        label.text = f'y {y:.3f} m   F {self._force:.0f} N   ground {ground_force:.0f} N'
+        label.text = f'y {y:.3f} m   F {self._force_value:.0f} N   ground {ground_force:.0f} N'
         for marker in m.values():
             marker.header.stamp = stamp
         markers = list(m.values())
