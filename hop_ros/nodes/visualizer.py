@@ -1,11 +1,11 @@
 """visualizer: the hopper as markers for a 3D view (Foxglove, RViz) and as ``/joint_states``.
 
 A passive listener of the loop: the ``hopper/state`` and ``muscle/force`` callbacks only keep the
-latest sample as the raw bytes (deserialising every 1 kHz message would cost more than the
-rest of this node; depth 1: a KEEP_LAST publisher never waits for this node; reliable, so the
-last sample of a run is never lost), and a timer on the *steady* wall clock -- never the simulation clock, which
-runs faster than real time in lockstep -- publishes at most ``rate`` Hz, and only when a new state
-came in since the last picture, so the final state of a run is always the last one shown.
+latest sample, as raw bytes deserialised only when drawn (depth 1: a KEEP_LAST publisher never
+waits for this node; reliable, so the last sample of a run is never lost). A timer on the
+*steady* wall clock -- never the simulation clock, which runs faster than real time in
+lockstep -- publishes at most ``rate`` Hz, and only when a new state came in since the last
+picture, so the final state of a run is always the last one shown.
 
 ``hopper/markers`` (visualization_msgs/MarkerArray, frame ``ground``, z up): the ground, the leg
 from its contact point to the mass (coloured by the muscle force), the contact point, the mass,
