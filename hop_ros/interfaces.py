@@ -17,6 +17,8 @@ ACTIVATION_PATTERN = 'activation_pattern'
 ANALYSIS = 'analysis'
 RECORDER = 'recorder'
 PLAYER = 'player'
+VISUALIZER = 'visualizer'
+BRIDGE = 'bridge'
 # The hopping loop: what `hop-ros suite` starts.
 LOOP_NODES = (SIMULATOR, ACTUATOR, ACTIVATION_PATTERN, ANALYSIS)
 SUITE_RUNNER = 'hop_suite'
@@ -34,10 +36,14 @@ ACTIVATION_STAMPED_TOPIC = 'muscle/activation_stamped'
 PAIRS_TOPIC = 'analysis/pairs'
 RETURN_MAP_TOPIC = 'analysis/return_map'
 DIAGNOSTICS_TOPIC = '/diagnostics'
-RESET_SERVICE = 'hopper/reset'
-# ros2_control's shape: forward_command_controller's input, joint_state_broadcaster's output.
-CONTROLLER_COMMAND_TOPIC = 'effort_controller/commands'
+# What viewers read: markers for a 3D panel / RViz, and the joint state robot tools expect
+# (joint_state_broadcaster's topic, absolute as ROS has it).
+MARKERS_TOPIC = 'hopper/markers'
 JOINT_STATES_TOPIC = '/joint_states'
+RESET_SERVICE = 'hopper/reset'
+# ros2_control's shape: forward_command_controller's input (joint_state_broadcaster's output is
+# JOINT_STATES_TOPIC).
+CONTROLLER_COMMAND_TOPIC = 'effort_controller/commands'
 
 # Message type of every topic above (rosbag2's "pkg/msg/Name" form).
 TOPIC_TYPES = {
@@ -53,6 +59,7 @@ TOPIC_TYPES = {
     RETURN_MAP_TOPIC: 'std_msgs/msg/Float64MultiArray',
     DIAGNOSTICS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
     CONTROLLER_COMMAND_TOPIC: 'std_msgs/msg/Float64MultiArray',
+    MARKERS_TOPIC: 'visualization_msgs/msg/MarkerArray',
     JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
 }
 RESET_SERVICE_TYPE = 'std_srvs/srv/Trigger'
@@ -98,6 +105,13 @@ MAX_RUN_HOPS = 5_000
 # The run's description: one durable sample, the latest.
 RUN_INFO_QOS = Qos(depth=1, transient_local=True)
 DIAGNOSTICS_QOS = Qos(depth=10)
+# The picture of the hopper: the latest one durable, so a viewer that opens after a run ended
+# still shows its final state (a volatile RViz/Foxglove subscriber is compatible with it).
+MARKERS_QOS = Qos(depth=1, transient_local=True)
+# Decimated to a viewer's rate: a shallow queue, nothing of it matters once newer arrived.
+JOINT_STATES_QOS = Qos(depth=10)
+# Foxglove WebSocket (the bridge node): the port Foxglove's app and foxglove_bridge default to.
+FOXGLOVE_PORT = 8765
 
 # The QoS each topic is published with (what msg_docs/ states; a test checks it does).
 TOPIC_QOS = {
@@ -105,12 +119,14 @@ TOPIC_QOS = {
     ACTIVATION_TOPIC: COMMAND_QOS, ACTIVATION_STAMPED_TOPIC: ACTIVATION_STAMPED_QOS,
     APEX_TOPIC: EVENT_QOS, EVENT_TOPIC: EVENT_QOS, RUN_INFO_TOPIC: RUN_INFO_QOS,
     PAIRS_TOPIC: EVENT_QOS, RETURN_MAP_TOPIC: EVENT_QOS, DIAGNOSTICS_TOPIC: DIAGNOSTICS_QOS,
-    CONTROLLER_COMMAND_TOPIC: COMMAND_QOS,
+    CONTROLLER_COMMAND_TOPIC: COMMAND_QOS, MARKERS_TOPIC: MARKERS_QOS,
+    JOINT_STATES_TOPIC: JOINT_STATES_QOS,
 }
 
 # The topics the suite publishes (the recorder's default selection); 'analysis/*' is a glob.
 SUITE_TOPICS = (CLOCK_TOPIC, STATE_TOPIC, RUN_INFO_TOPIC, APEX_TOPIC, EVENT_TOPIC,
-                ACTIVATION_TOPIC, FORCE_TOPIC, DIAGNOSTICS_TOPIC, 'analysis/*')
+                ACTIVATION_TOPIC, FORCE_TOPIC, DIAGNOSTICS_TOPIC, 'analysis/*', MARKERS_TOPIC,
+                JOINT_STATES_TOPIC)
 
 # --- choices (the muscle laws are the model's: hop_ros.model.muscle.LAWS) ---------------------
 MODES = ('lockstep', 'realtime')
