@@ -130,7 +130,8 @@ def run_once(setup: str, hops: int, max_rate: float, timeout: float, workdir: Pa
     viewer = None
     try:
         for node in LOOP:
-            start(node)
+            # The actuator pairs each state with its stamped activation (as the suite runs it).
+            start(node, *(('-p', 'activation_source:=stamped') if node == 'actuator' else ()))
         after = list(LOOP)
         extra = None
         if setup == 'visualizer':
@@ -147,7 +148,7 @@ def run_once(setup: str, hops: int, max_rate: float, timeout: float, workdir: Pa
             viewer.start()
         cpu0 = _cpu_seconds(extra.pid) if extra is not None else 0.0
         sim, sim_log = start('simulator', '-p', f'max_hops:={hops}',
-                             '-p', f'start_after_nodes:=[{", ".join(after)}]')
+                             '-p', f'wait_for_nodes:=[{", ".join(after)}]')
         sim.wait(timeout)
         match = _wait_text(sim_log, FINISHED, 1, sim)
         result = {'setup': setup, 'steps': int(match.group(1)), 'wall': float(match.group(2)),

@@ -10,7 +10,7 @@
     start_timeout: 0.0        # [s] no answer to the start probe this long -> error (0 = wait)
     max_hops: 0               # end the run after this many apexes (0 = unlimited)
     max_sim_time: 0.0         # [s] end the run at this simulation time (0.0 = unlimited)
-    wait_for_nodes: ['']      # step only once these nodes (by name) subscribe to hopper/state
+    wait_for_nodes: ['']      # step only once these nodes (by name) subscribe (state or events)
     perturb_every: 0          # drop near the fixed point every this many apexes (0 = never)
     perturb_size: 0.005       # [m] size of those drops (alternating +/-)
     command_form: joint_state # joint_state (muscle/force) | float64_multi_array (ros2_control)

@@ -176,8 +176,8 @@ class SimulatorNode(Node):
     def _named_listeners_present(self) -> bool:
         if not self._cfg.wait_for:
             return True
-        names = {info.node_name for info in self.get_subscriptions_info_by_topic(
-            self._state_pub.topic_name)}
+        names = {info.node_name for pub in (self._state_pub, self._event_pub)
+                 for info in self.get_subscriptions_info_by_topic(pub.topic_name)}
         return all(name in names for name in self._cfg.wait_for)
 
     def _on_run_info(self, msg: String) -> None:
@@ -344,8 +344,11 @@ class SimulatorNode(Node):
         # The outcome goes into the durable run description: a late joiner still learns it.
         self._info['result'] = dict(self.report(), reason=reason, exit_status=status)
         self._info_pub.publish(run_info.to_msg(self._info))
+        wall = time.monotonic() - self._wall0 if self._wall0 else 0.0
         self.get_logger().info(f'run finished: {reason} at t = {self.step * self._ts:.6f} s '
-                               f'(step {self.step}; {self.stats.late_steps} late)')
+                               f'(step {self.step}; {wall:.2f} s wall, '
+                               f'{self.step / max(wall, 1e-9):.0f} steps/s; '
+                               f'{self.stats.late_steps} late)')
         if not self.done.done():
             self.done.set_result(reason)
 

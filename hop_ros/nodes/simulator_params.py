@@ -86,8 +86,8 @@ def declare_simulator(node) -> SimulatorSettings:
     max_sim_time = declare_float(node, 'max_sim_time', 0.0, 0.0, 1e7,
                                  'End the run at this simulation time [s] (0 = unlimited).')
     wait_for = [n for n in node.declare_parameter('wait_for_nodes', [''], descriptor(
-        'Step only once each of these nodes (by name) subscribes to hopper/state; empty = '
-        'wait only for an answer to the probe state.',
+        'Step only once each of these nodes (by name) subscribes to hopper/state or '
+        'hopper/apex_event; empty = wait only for an answer to the probe state.',
         ptype=ParameterType.PARAMETER_STRING_ARRAY)).value if n]
     every = declare_int(
         node, 'perturb_every', 0, 0, 1_000_000,

@@ -32,10 +32,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from hop_ros.interfaces import (FORCE_TOPIC, GROUND_FRAME, HOPPER_JOINT, JOINT_STATES_QOS,
                                 JOINT_STATES_TOPIC, MARKERS_QOS, MARKERS_TOPIC, STATE_TOPIC)
-from hop_ros.model.errors import ModelInputError
-from hop_ros.model.params import load_params
-from hop_ros.nodes.common import (StartupError, declare_bool, declare_float, declare_string,
-                                  profile, run_node)
+from hop_ros.nodes.common import declare_bool, declare_float, profile, run_node
+from hop_ros.nodes.model_params import declare_model_params
 
 MAX_RATE = 60.0  # [Hz] of wall time: a display refreshes no faster
 # One namespace per part (each id 0), so RViz's and Foxglove's marker trees can toggle them.
@@ -85,20 +83,12 @@ class VisualizerNode(Node):
             self, 'joint_states', True,
             'Also publish /joint_states (off when another node of the graph publishes it).',
             read_only=True)
-        params_file = declare_string(
-            self, 'params_file', '',
-            "Model parameter YAML (L0 and Fmax are used); '' = the package's config/params.yaml.",
-            read_only=True)
-        rest_length = declare_float(self, 'L0', 0.0, 0.0, 10.0,
-                                    'Leg rest length [m]; 0 = L0 of params_file.', read_only=True)
         max_force = declare_float(self, 'max_force', 0.0, 0.0, 1e7,
-                                  'Muscle force [N] drawn in the full colour; 0 = Fmax of '
-                                  'params_file.', read_only=True)
-        try:
-            params = load_params(params_file or None)
-        except ModelInputError as exc:
-            raise StartupError(str(exc)) from None
-        self._L0 = rest_length or params.L0
+                                  'Muscle force [N] drawn in the full colour; 0 = Fmax.',
+                                  read_only=True)
+        # The simulator's physics (L0 for the leg, Fmax for the colour), by the same road.
+        params = declare_model_params(self, read_only=True)
+        self._L0 = params.L0
         self._max_force = max_force or params.Fmax
 
         self._state: bytes | None = None         # latest hopper/state (CDR)

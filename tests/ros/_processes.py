@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from _spawn import Spawner
 from hop_ros import rosenv
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -28,8 +29,8 @@ class Processes:
         env['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
             p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
         self.env = env
-        self.log_dir = log_dir
-        self.procs: dict[str, tuple[subprocess.Popen, Path]] = {}
+        self.spawner = Spawner(env, log_dir)
+        self.procs: dict[str, subprocess.Popen] = {}
 
     def node(self, name: str, *ros_args: str, params_file: bool = True,
              args: tuple[str, ...] = ()) -> subprocess.Popen:
@@ -37,14 +38,11 @@ class Processes:
         if params_file:
             cmd += ['--params-file', str(ROOT / 'config' / f'{name}.yaml')]
         cmd += list(ros_args)
-        log = self.log_dir / f'{len(self.procs):02d}_{name}.log'
-        with open(log, 'wb') as fh:
-            proc = rosenv.start(cmd, self.env, stdout=fh, stderr=subprocess.STDOUT)
-        self.procs[name] = (proc, log)
-        return proc
+        self.procs[name] = self.spawner(cmd, name=name)
+        return self.procs[name]
 
     def output(self, name: str) -> str:
-        return self.procs[name][1].read_text(errors='replace')
+        return self.spawner.output(self.procs[name])
 
     def outputs(self) -> str:
         return '\n'.join(f'--- {n}\n{self.output(n)[-2000:]}' for n in self.procs)
@@ -54,15 +52,12 @@ class Processes:
         deadline = time.monotonic() + timeout
         while True:
             match = re.search(pattern, self.output(name))
-            if match or time.monotonic() > deadline or self.procs[name][0].poll() is not None:
+            if match or time.monotonic() > deadline or self.procs[name].poll() is not None:
                 return match or re.search(pattern, self.output(name))
             time.sleep(0.05)
 
     def stop(self, name: str) -> int | None:
-        return rosenv.stop(self.procs[name][0])
+        return rosenv.stop(self.procs[name])
 
     def stop_all(self) -> dict[str, int | None]:
-        codes = {name: rosenv.stop(proc) for name, (proc, _) in reversed(self.procs.items())}
-        if any(code == -9 for code in codes.values()):
-            rosenv.clean_shm(min_age=0.0)
-        return codes
+        return dict(zip(self.procs, self.spawner.stop_all()))

@@ -40,7 +40,7 @@ FINISHED = r'run finished: .* \(step (\d+);'
 
 def _start_loop(procs: Processes, *bridge_args: str) -> int:
     """The three answering nodes and the bridge; returns the bridge's port."""
-    procs.node('actuator')
+    procs.node('actuator', '-p', 'activation_source:=stamped')
     procs.node('activation_pattern')
     # min_pairs 1 and no window: the single perturbed pair (from the first release) is enough
     # for analysis/return_map to be published in a short run.
@@ -55,7 +55,7 @@ def _start_simulator(procs: Processes) -> subprocess.Popen:
     # The bridge subscribes to hopper/state only once a client asks for it: waiting for it
     # (by name) means the live client's subscription reached the graph before the run starts.
     return procs.node('simulator', '-p', f'max_hops:={HOPS}', '-p',
-                      'start_after_nodes:=[actuator, activation_pattern, analysis, bridge]')
+                      'wait_for_nodes:=[actuator, activation_pattern, analysis, bridge]')
 
 
 def _events(client: FoxgloveClient) -> list[tuple[str, float, int]]:

@@ -70,7 +70,7 @@ def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, spawn, obse
     spin_until, wait_exit = tools.spin_until, tools.wait_exit
     obs, executor = observer
     pattern = pattern_file('hill', 'hill')
-    act = node_proc('actuator')
+    act = node_proc('actuator', '-p', 'activation_source:=stamped')
     pat = node_proc('activation_pattern', '-p', f'pattern_file:={pattern}')
     sim = node_proc('simulator', '-p', 'release_height:=1.1', '-p', f'max_hops:={N_HOPS}',
                     '-p', 'wait_for_nodes:=[actuator, activation_pattern]')

@@ -184,13 +184,16 @@ def recorded_run(tmp_path_factory):
     bag = base / 'bag'
     procs = Processes(base)
     try:
-        procs.node('actuator')
+        procs.node('actuator', '-p', 'activation_source:=stamped')
         procs.node('activation_pattern')
         procs.node('analysis', '-p', 'min_pairs:=1', '-p', 'fit_halfwidth:=0.0')
         procs.node('visualizer')
         procs.node('recorder', params_file=False, args=('-o', str(bag)))
-        sim = procs.node('simulator', '-p', f'max_hops:={HOPS}', '-p', 'start_after_nodes:='
-                         '[actuator, activation_pattern, analysis, visualizer, recorder]')
+        # The recorder's readers live on a helper node of their own (bag.recording): it is not
+        # waited for by name; the events are durable, and the states it records from when it
+        # has matched are all the layout check needs.
+        sim = procs.node('simulator', '-p', f'max_hops:={HOPS}', '-p', 'wait_for_nodes:='
+                         '[actuator, activation_pattern, analysis, visualizer]')
         assert sim.wait(WAIT * 2) == 0, procs.outputs()
     finally:
         # The recorder drains what DDS delivered before it closes the bag (SIGINT).

@@ -1,0 +1,70 @@
+"""Child processes of a test: started in its domain and process groups, always stopped.
+
+Used by the ``spawn`` fixture (tests/conftest.py) and by module-scoped fixtures
+(tests/ros/_processes.py), so both start, log and stop children the same way.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+from hop_ros import rosenv
+
+
+class Spawner:
+    """Starts child processes in the test's domain and guarantees they are stopped."""
+
+    def __init__(self, env: dict[str, str], log_dir: Path) -> None:
+        self.env = env
+        self.log_dir = log_dir
+        self.procs: list[tuple[subprocess.Popen, Path]] = []
+        # Fast DDS files that SIGKILLed children held: {path: (st_dev, st_ino)}.
+        self.killed_files: dict[str, tuple[int, int]] = {}
+
+    def __call__(self, cmd, name: str | None = None, env: dict[str, str] | None = None,
+                 **kwargs) -> subprocess.Popen:
+        name = name or Path(str(cmd[-1] if cmd else 'proc')).name
+        log = self.log_dir / f'{len(self.procs):02d}_{name}.log'
+        fh = open(log, 'wb')
+        proc = rosenv.start(cmd, env if env is not None else self.env, stdout=fh,
+                            stderr=subprocess.STDOUT, **kwargs)
+        fh.close()
+        self.procs.append((proc, log))
+        return proc
+
+    def output(self, proc: subprocess.Popen) -> str:
+        for p, log in self.procs:
+            if p is proc:
+                return log.read_text(errors='replace')
+        raise KeyError(proc)
+
+    def kill(self, proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
+        """SIGKILL ``proc``'s process group, as a crash would, and remove the Fast DDS files
+        it leaves (looked up while it still holds them: nothing tells afterwards)."""
+        import signal
+
+        held = rosenv.held_shm_files(proc.pid)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        status = proc.wait(timeout)
+        self.killed_files.update(held)
+        rosenv.clean_shm(held)
+        return status
+
+    def stop_all(self) -> list[int | None]:
+        """Stop every process (the last started first); their exit codes, in start order."""
+        # rosenv.stop removes what a process it had to SIGKILL left and no live process holds.
+        # The test's other participants may still have mapped some of it (the killed one's
+        # segment, its ports): once all are stopped, those files are nobody's and go too.
+        codes = []
+        for proc, _ in reversed(self.procs):
+            held = rosenv.held_shm_files(proc.pid) if proc.poll() is None else {}
+            codes.append(rosenv.stop(proc))
+            if codes[-1] == -9:
+                self.killed_files.update(held)
+        rosenv.clean_shm(self.killed_files)
+        return codes[::-1]
