@@ -35,8 +35,10 @@ from std_msgs.msg import Float64  # noqa: E402
 
 from _suite_helpers import spin_until  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
-from hop_ros.interfaces import (APEX_TOPIC, COMMAND_QOS, FORCE_TOPIC, HOPPER_JOINT,  # noqa: E402
-                                RELEASE_EVENT, STATE_QOS, STATE_TOPIC)
+from hop_ros.interfaces import (ACTIVATION_STAMPED_TOPIC, APEX_TOPIC, COMMAND_QOS,  # noqa: E402
+                                EVENT_QOS, EVENT_TOPIC, FORCE_TOPIC, HOPPER_JOINT,
+                                RELEASE_EVENT, RESET_SERVICE, RESET_SERVICE_TYPE, STATE_QOS,
+                                STATE_TOPIC)
 from hop_ros.nodes.common import profile, stamp_ns  # noqa: E402
 from test_packaging import node_executables  # noqa: E402
 
@@ -311,7 +313,6 @@ class EventLog:
     """hopper/apex_event as (kind, height, stamp ns), in arrival order."""
 
     def __init__(self, node: Node) -> None:
-        from hop_ros.interfaces import EVENT_QOS, EVENT_TOPIC
         self.events: list[tuple[str, float, int]] = []
         self.apexes: list[float] = []
         node.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
@@ -322,20 +323,38 @@ class EventLog:
         self.events.append((msg.name[0], msg.position[0], stamp_ns(msg.header.stamp)))
 
 
-def test_running_loop_through_param_describe_topic_echo_and_service_call(cli, graph):
-    node, executor = graph
-    log = EventLog(node)
+def start_loop(cli: Cli, node: Node, executor) -> dict[str, subprocess.Popen]:
+    """simulator, actuator and activation_pattern by ros2 run with their installed config files,
+    hopping (the first apex seen); returns their processes."""
     code, share = cli.run('ros2', 'pkg', 'prefix', '--share', 'hop_ros')
     assert code == 0, share
     config = os.path.join(share.strip(), 'config')
     procs = {}
-    for name in ('actuator', 'activation_pattern', 'simulator'):
-        extra = (['-p', 'start_after_nodes:=[actuator,activation_pattern]']
-                 if name == 'simulator' else [])
+    apexes = []
+    node.create_subscription(Float64, APEX_TOPIC, apexes.append, profile(EVENT_QOS))
+
+    def start(name):
         procs[name] = cli.start('ros2', 'run', 'hop_ros', name, '--ros-args', '--params-file',
-                                os.path.join(config, f'{name}.yaml'), *extra)
-    assert spin_until(executor, lambda: len(log.apexes) >= 1, WAIT), \
+                                os.path.join(config, f'{name}.yaml'))
+
+    # The muscle first: the simulator starts stepping as soon as an actuator listens, and an
+    # actuator that has not matched the pattern's activation yet would answer with none.
+    start('actuator')
+    start('activation_pattern')
+    stamped = node.resolve_topic_name(ACTIVATION_STAMPED_TOPIC)
+    assert spin_until(executor, lambda: node.get_publishers_info_by_topic(stamped)
+                      and node.get_subscriptions_info_by_topic(stamped), WAIT), \
         '\n'.join(cli.output(p) for p in procs.values())
+    start('simulator')
+    assert spin_until(executor, lambda: apexes, WAIT), \
+        '\n'.join(cli.output(p) for p in procs.values())
+    return procs
+
+
+def test_running_loop_through_param_describe_and_topic_echo(cli, graph):
+    node, executor = graph
+    log = EventLog(node)
+    procs = start_loop(cli, node, executor)
 
     code, out = cli.run('ros2', 'param', 'describe', '--no-daemon', '--timeout', str(int(WAIT)),
                         '/simulator', 'control_period')
@@ -352,12 +371,32 @@ def test_running_loop_through_param_describe_topic_echo_and_service_call(cli, gr
     assert spin_until(executor, lambda: echoed in log.apexes, WAIT), (echoed, log.apexes)
     assert 1.0 < echoed < 1.5
 
+    for name, proc in procs.items():
+        assert_clean_exit(cli, proc, f'ros2 run hop_ros {name}')
+
+
+def _rclpy_init_is_a_context_manager() -> bool:
+    import rclpy
+    return hasattr(rclpy, 'InitContextManager')
+
+
+# ros2cli 0.36 (Kilted's) runs `with rclpy.init():` in `ros2 service call`; Jazzy's rclpy 7.1
+# returns None there (TypeError). A Jazzy install has its own ros2cli, which does not.
+@pytest.mark.skipif(not _rclpy_init_is_a_context_manager(),
+                    reason="this ros2cli's `ros2 service call` needs `with rclpy.init()`, which "
+                           "this rclpy (Jazzy's) does not support")
+def test_running_loop_reset_through_ros2_service_call_moves_the_next_release(cli, graph):
+    node, executor = graph
+    log = EventLog(node)
+    procs = start_loop(cli, node, executor)
+
     # A reset through the service drops the mass from the release_height just set.
     code, out = cli.run('ros2', 'param', 'set', '--no-daemon', '--timeout', str(int(WAIT)),
                         '/simulator', 'release_height', '1.15')
     assert code == 0 and 'Set parameter successful' in out, out
+    assert spin_until(executor, lambda: log.events, WAIT)
     before = max(stamp for _, _, stamp in log.events)
-    code, out = cli.run('ros2', 'service', 'call', '/hopper/reset', 'std_srvs/srv/Trigger')
+    code, out = cli.run('ros2', 'service', 'call', '/' + RESET_SERVICE, RESET_SERVICE_TYPE)
     assert code == 0 and 'success=True' in out, out
 
     def released():
