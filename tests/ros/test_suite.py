@@ -63,7 +63,10 @@ def test_live_slope_matches_offline_sampled_model(spawn, tmp_path, fl, fv, compo
     assert summary['apexes_analysed'] >= 24
     # Every node ended (how cleanly is test_ctrl_c_...'s subject).
     assert all(code is not None for code in summary['exit_codes'].values())
-    assert summary['launcher'] == ('composed' if composed else 'python -m')
+    # With a `ros2` on PATH and hop_ros in the ament index the runner uses `ros2 run`.
+    from hop_ros.suite import ros2_run_available
+    assert summary['launcher'] == ('composed' if composed else
+                                   'ros2 run' if ros2_run_available() else 'python -m')
     # The schedule perturbed around the fixed point, and the analysis fitted those pairs.
     done = [p for p in summary['perturbations'] if p['ok']]
     assert len(done) >= 4
