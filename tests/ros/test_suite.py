@@ -16,6 +16,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from _suite_helpers import child_env, pattern_for, wait_for_text  # noqa: E402
+from hop_ros.suite.processes import ros2_run_available  # noqa: E402
 
 TOLERANCE_S = 0.05      # live S vs offline S of the sampled model (issue 3)
 CONTROL_PERIOD = 1e-3
@@ -77,7 +78,9 @@ def test_live_slope_matches_offline_sampled_model(spawn, tmp_path, fl, fv, compo
 
     assert summary['status'] == 'done'
     assert summary['domain_id'] == int(spawn.env['ROS_DOMAIN_ID'])
-    assert summary['launcher'] == ('composed' if composed else 'python -m')
+    # With a `ros2` on PATH and hop_ros in the ament index the runner uses `ros2 run`.
+    assert summary['launcher'] == ('composed' if composed else
+                                   'ros2 run' if ros2_run_available() else 'python -m')
     # Exactly the requested apexes: the simulator ends the run after the 24th.
     assert summary['apexes_analysed'] == 24
     assert [e['kind'] for e in summary['events']].count('apex') == 24
