@@ -16,6 +16,7 @@ from hop_ros.model.activation import GRID_STEP
 from hop_ros.model.batch import simulate_cycles, trajectory
 from hop_ros.files import json_safe
 from hop_ros.model.params import Params
+from hop_ros.model.trigger import PatternTiming
 
 RETURN_MAP_RANGE = (1.01, 1.20)   # release heights the paper maps [m]
 FIXED_POINT_RANGE = (1.0, 1.3)    # where fixed points are searched [m]
@@ -85,10 +86,12 @@ IDENTITY_TOL = 1e-9     # |y1 - y0| below this on the whole grid: the map is the
 
 
 def return_map(fl: str, fv: str, genes, y0s, params: Params | None = None, *,
-               grid_step: float = GRID_STEP, control_period: float | None = None):
-    """y1 for each release height (nan where the cycle fails)."""
+               grid_step: float = GRID_STEP, control_period: float | None = None,
+               timing: PatternTiming | None = None):
+    """y1 for each release height (nan where the cycle fails); ``timing``: the pattern's trigger
+    (default the apex; for the clock, the map at phase 0)."""
     res = simulate_cycles(fl, fv, genes, np.asarray(y0s, dtype=float), params,
-                          grid_step=grid_step, control_period=control_period)
+                          grid_step=grid_step, control_period=control_period, timing=timing)
     return np.where(res.ok, res.y1, np.nan)
 
 
@@ -103,20 +106,20 @@ class FixedPoint:
 
 
 def slope(fl, fv, genes, y, params=None, *, grid_step=GRID_STEP, control_period=None,
-          step=None) -> float:
+          step=None, timing=None) -> float:
     """S = dy1/dy0 at y by central difference (step 1e-5 m, or 1e-3 m for the sampled map,
     which is only piecewise smooth)."""
     h = step if step is not None else (SLOPE_STEP if control_period is None else 1e-3)
     y1 = return_map(fl, fv, genes, [y - h, y + h], params, grid_step=grid_step,
-                    control_period=control_period)
+                    control_period=control_period, timing=timing)
     return float((y1[1] - y1[0]) / (2 * h))
 
 
 def fixed_points(fl: str, fv: str, genes, params: Params | None = None, *,
                  grid_step: float = GRID_STEP, control_period: float | None = None,
                  lo: float = FIXED_POINT_RANGE[0], hi: float = FIXED_POINT_RANGE[1],
-                 resolution: float = 1e-3, release_height: float | None = None
-                 ) -> tuple[list[FixedPoint], bool]:
+                 resolution: float = 1e-3, release_height: float | None = None,
+                 timing: PatternTiming | None = None) -> tuple[list[FixedPoint], bool]:
     """All fixed points y1(y) = y in [lo, hi], with S at each, and whether the map is the identity.
 
     Sign changes of y1(y) - y on a grid of ``resolution`` are refined with brentq. A map that is
@@ -126,14 +129,14 @@ def fixed_points(fl: str, fv: str, genes, params: Params | None = None, *,
     """
     ys = np.arange(lo + resolution / 2, hi, resolution)
     g = return_map(fl, fv, genes, ys, params, grid_step=grid_step,
-                   control_period=control_period) - ys
+                   control_period=control_period, timing=timing) - ys
     if np.all(np.isfinite(g)) and np.max(np.abs(g)) < IDENTITY_TOL:
         y = float(release_height if release_height is not None else ys[len(ys) // 2])
         return [FixedPoint(y, 1.0, False)], True
 
     def gap(y: float) -> float:
         return float(return_map(fl, fv, genes, [y], params, grid_step=grid_step,
-                                control_period=control_period)[0] - y)
+                                control_period=control_period, timing=timing)[0] - y)
 
     points = []
     for i in range(len(ys) - 1):
@@ -147,23 +150,53 @@ def fixed_points(fl: str, fv: str, genes, params: Params | None = None, *,
         if a * b >= 0.0:
             continue
         y = float(brentq(gap, ys[i], ys[i + 1], xtol=1e-13, rtol=1e-14))
-        S = slope(fl, fv, genes, y, params, grid_step=grid_step, control_period=control_period)
+        S = slope(fl, fv, genes, y, params, grid_step=grid_step, control_period=control_period,
+                  timing=timing)
         points.append(FixedPoint(y, S, bool(abs(S) < 1.0)))
     return points, False
 
 
 def nearest_fixed_point(fl: str, fv: str, genes, release_height: float,
                         params: Params | None = None, *, grid_step: float = GRID_STEP,
-                        control_period: float | None = None) -> FixedPoint | None:
+                        control_period: float | None = None,
+                        timing: PatternTiming | None = None) -> FixedPoint | None:
     """The fixed point nearest ``release_height`` (what a run from there hops around), or None."""
     points, _ = fixed_points(fl, fv, genes, params, grid_step=grid_step,
-                             control_period=control_period, release_height=release_height)
+                             control_period=control_period, release_height=release_height,
+                             timing=timing)
     return min(points, key=lambda p: abs(p.y - release_height)) if points else None
+
+
+def choose_primary(points: list[FixedPoint], identity: bool, release_height: float,
+                   y_start: float, ok_start: bool) -> FixedPoint | None:
+    """The primary fixed point: the one the iterated map reaches from the release height (it
+    ended at ``y_start``, converged if ``ok_start``), else the one nearest the release height."""
+    if identity:
+        return points[0]
+    hits = [p for p in points if ok_start and abs(p.y - y_start) < 1e-6]
+    if hits:
+        return hits[0]
+    if points:
+        return min(points, key=lambda p: abs(p.y - release_height))
+    return None
+
+
+def primary_fixed_point(fl: str, fv: str, genes, release_height: float,
+                        params: Params | None = None, *, grid_step: float = GRID_STEP,
+                        control_period: float | None = None,
+                        timing: PatternTiming | None = None
+                        ) -> tuple[FixedPoint | None, bool]:
+    """(primary fixed point or None, whether the map is the identity), as analyze_pattern picks
+    it (:func:`choose_primary`)."""
+    kw = dict(grid_step=grid_step, control_period=control_period, timing=timing)
+    points, identity = fixed_points(fl, fv, genes, params, release_height=release_height, **kw)
+    finals, conv = iterate_map(fl, fv, genes, [release_height], params, **kw)
+    return choose_primary(points, identity, release_height, finals[0], conv[0]), identity
 
 
 def iterate_map(fl: str, fv: str, genes, y0s, params: Params | None = None, *,
                 grid_step: float = GRID_STEP, control_period: float | None = None,
-                iterations: int = 400, tol: float = 1e-9):
+                iterations: int = 400, tol: float = 1e-9, timing: PatternTiming | None = None):
     """Iterate the apex map from each release height; returns (final heights, converged mask).
 
     Converged: the last step moved less than ``tol`` (a fixed point reached) and no cycle failed.
@@ -176,7 +209,7 @@ def iterate_map(fl: str, fv: str, genes, y0s, params: Params | None = None, *,
         if idx.size == 0:
             break
         y1 = return_map(fl, fv, genes, y[idx], params, grid_step=grid_step,
-                        control_period=control_period)
+                        control_period=control_period, timing=timing)
         bad = ~np.isfinite(y1)
         alive[idx[bad]] = False
         good = idx[~bad]
@@ -190,8 +223,9 @@ CEL_READINGS = ('half', 'full')
 
 
 def cel(fl: str, fv: str, genes, y0: float, params: Params | None = None, *,
-        grid_step: float = GRID_STEP, substeps: int = 200, reading: str = 'half') -> float:
-    """Elasticity coefficient of the stance from y0 (MODEL.md, eq. 6).
+        grid_step: float = GRID_STEP, substeps: int = 200, reading: str = 'half',
+        timing: PatternTiming | None = None) -> float:
+    """Elasticity coefficient of the stance from y0 (docs/model.md, eq. 6).
 
     reading 'half' (default, lands near the published values): CEL = 1 - D / (Dmax / 2);
     'full': CEL = 1 - D / Dmax. D is the sum of the absolute lobe areas of the force-compression
@@ -202,7 +236,8 @@ def cel(fl: str, fv: str, genes, y0: float, params: Params | None = None, *,
         from hop_ros.model.errors import ModelInputError
         raise ModelInputError(f'reading={reading!r}: expected one of {", ".join(CEL_READINGS)}')
     params = params or Params()
-    status, tr = trajectory(fl, fv, genes, y0, params, grid_step=grid_step, substeps=substeps)
+    status, tr = trajectory(fl, fv, genes, y0, params, grid_step=grid_step, substeps=substeps,
+                            timing=timing)
     if status != 0 or tr['y'].size < 4:
         return math.nan
     x = params.L0 - tr['y']
@@ -250,18 +285,20 @@ class PatternAnalysis:
 
 def analyze_pattern(fl: str, fv: str, genes, release_height: float,
                     params: Params | None = None, *, grid_step: float = GRID_STEP,
-                    control_period: float | None = None, map_points: int = 20) -> PatternAnalysis:
+                    control_period: float | None = None, map_points: int = 20,
+                    timing: PatternTiming | None = None) -> PatternAnalysis:
     """Return map over 1.01 ... 1.20 m, all fixed points in 1.0 ... 1.3 m with S, and CEL, f, P
     and convergence at the primary fixed point.
 
     The primary fixed point is the one the iterated map reaches from the pattern's release height
     (the periodic hop the pattern was optimised for); if it reaches none, the fixed point nearest
     the release height. Convergence is checked from every release height of the return map.
-    With ``control_period`` everything but CEL is of the sampled-control model.
+    With ``control_period`` everything but CEL is of the sampled-control model; ``timing`` is the
+    pattern's trigger (default the apex, as in the paper).
     """
     params = params or Params()
     genes = np.asarray(genes, dtype=float)
-    kw = dict(grid_step=grid_step, control_period=control_period)
+    kw = dict(grid_step=grid_step, control_period=control_period, timing=timing)
     y0s = np.round(np.linspace(*RETURN_MAP_RANGE, map_points), 6)
     y1s = return_map(fl, fv, genes, y0s, params, **kw)
     points, identity = fixed_points(fl, fv, genes, params, release_height=release_height, **kw)
@@ -274,15 +311,7 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
         return ok and any(abs(y_final - p.y) < 1e-6 for p in stable_pts)
 
     to_stable = [reaches_stable(y, ok) for y, ok in zip(finals, conv)]
-    primary = None
-    if identity:
-        primary = points[0]
-    else:
-        hits = [p for p in points if ok_start and abs(p.y - y_start) < 1e-6]
-        if hits:
-            primary = hits[0]
-        elif points:
-            primary = min(points, key=lambda p: abs(p.y - release_height))
+    primary = choose_primary(points, identity, release_height, y_start, ok_start)
     if primary is None:
         yfix = S = CEL = f = P = math.nan
         stable = False
@@ -294,7 +323,7 @@ def analyze_pattern(fl: str, fv: str, genes, release_height: float,
         T = float(res.T[0])
         f = 1.0 / T
         P = float(performance(res.y1[0], T, params))
-        CEL = cel(fl, fv, genes, yfix, params, grid_step=grid_step)
+        CEL = cel(fl, fv, genes, yfix, params, grid_step=grid_step, timing=timing)
     return PatternAnalysis(
         fl=fl, fv=fv, yfix=yfix, S=S, CEL=CEL, f=f, P=P, stable=stable, identity=identity,
         fixed_points=points,

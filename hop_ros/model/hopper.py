@@ -24,15 +24,15 @@ import numpy as np
 from numba import njit
 
 from hop_ros.model.activation import activation_at
+from hop_ros.model.events import APEX, EVENT_NAMES, RELEASE, TAKEOFF, TOUCHDOWN  # noqa: F401
 from hop_ros.model.muscle import HILL, ground_force, muscle_force
+from hop_ros.model.trigger import anchor_after, pattern_time
 
 OK, NO_TAKEOFF, COLLAPSE, BAD_INPUT, NO_APEX = 0, 1, 2, 3, 4
 STATUS_NAMES = {OK: 'ok', NO_TAKEOFF: 'no take-off', COLLAPSE: 'collapse',
                 BAD_INPUT: 'bad release height', NO_APEX: 'no apex'}
 
-# Event kinds reported by hold_step.
-TOUCHDOWN, TAKEOFF, APEX = 1, 2, 3
-EVENT_NAMES = {TOUCHDOWN: 'touchdown', TAKEOFF: 'takeoff', APEX: 'apex'}
+# Event kinds reported by hold_step: TOUCHDOWN, TAKEOFF, APEX (events.py, re-exported here).
 
 _L0, _M, _G = 0, 1, 2
 # Number of outputs of cycle_kernel, in this order.
@@ -109,8 +109,15 @@ def _locate(fl, fv, genes, grid, t, y, v, h, p, which):
 
 
 @njit(cache=True, nogil=True)
-def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_height, out, rec):
+def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_height, out, rec,
+                 trigger=0, s_apex=0.0, touchdown_time=0.0, period=math.inf):
     """One continuous-model cycle from an apex at y0 (t = 0) to the next apex.
+
+    The pattern is timed by ``trigger`` (trigger.py codes): its pattern time at this apex is
+    ``s_apex`` (0 for the apex trigger; the clock's phase), at touch-down it follows
+    :func:`trigger.anchor_after`, and with a finite ``period`` (the clock) it wraps. The stance is
+    integrated in pattern time, on steps aligned to the activation grid (and ending at a wrap),
+    which for the apex trigger is the time since the apex itself.
 
     Writes OUT_FIELDS into ``out`` and, if ``rec`` has rows, the stance trajectory
     (t, y, v, ground force) into them. Returns (status, number of rows recorded).
@@ -125,17 +132,27 @@ def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_heig
     out[2] = t_td
     out[4] = v_td
     hs = grid / substeps
-    t, y, v = t_td, L0, v_td
+    # Pattern time at touch-down; real time = pattern time + base (base = 0 for the apex
+    # trigger, so its arithmetic is exactly that of the time since the apex).
+    a_t, a_s = anchor_after(trigger, TOUCHDOWN, t_td, 0.0, s_apex, touchdown_time)
+    s = pattern_time(t_td, a_t, a_s, period)
+    base = t_td - s if s != t_td else 0.0
+    y, v = L0, v_td
     kink = fv == HILL
     n_rec = 0
     F_peak = 0.0
     x_max = 0.0
-    k = int(math.floor(t / hs)) + 1
+    k = int(math.floor(s / hs)) + 1
     while True:
-        a0 = activation_at(genes, grid, t)
+        if s >= period:
+            # The clock wraps: the pattern starts again (A may jump here).
+            s -= period
+            base += period
+            k = int(math.floor(s / hs)) + 1
+        a0 = activation_at(genes, grid, s)
         F = ground_force(muscle_force(fl, fv, a0, y, v, p), p)
         if rec.shape[0] > n_rec:
-            rec[n_rec, 0] = t
+            rec[n_rec, 0] = s + base
             rec[n_rec, 1] = y
             rec[n_rec, 2] = v
             rec[n_rec, 3] = F
@@ -144,30 +161,37 @@ def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_heig
             F_peak = F
         if L0 - y > x_max:
             x_max = L0 - y
-        if t - t_td > max_stance:
+        if (s + base) - t_td > max_stance:
             out[6], out[7] = F_peak, x_max
             return NO_TAKEOFF, n_rec
         if y < collapse_height:
             out[6], out[7] = F_peak, x_max
             return COLLAPSE, n_rec
         t_next = k * hs
-        h = t_next - t
+        if t_next > period:
+            t_next = period
+        h = t_next - s
         if h <= 1e-13 * hs:
-            k += 1
+            if t_next == period:
+                s = period
+            else:
+                k += 1
             continue
+        # A(s) is continuous on [0, period], so at a wrap this is the value just before it.
         a1 = activation_at(genes, grid, t_next)
         # Steps never straddle a grid point, so A is linear over the step: its middle is exact.
         yn, vn = _rk4k(fl, fv, F / p[_M] - p[_G], 0.5 * (a0 + a1), a1, y, v, h, p)
         if yn > L0 and vn > 0.0:
-            tau = _locate(fl, fv, genes, grid, t, y, v, h, p, 0)
-            _, v_to = _rk4_t(fl, fv, genes, grid, t, y, v, tau, p)
-            t_to = t + tau
+            tau = _locate(fl, fv, genes, grid, s, y, v, h, p, 0)
+            _, v_to = _rk4_t(fl, fv, genes, grid, s, y, v, tau, p)
+            s_to = s + tau
+            t_to = s_to + base
             if rec.shape[0] > n_rec:
                 rec[n_rec, 0] = t_to
                 rec[n_rec, 1] = L0
                 rec[n_rec, 2] = v_to
                 rec[n_rec, 3] = ground_force(
-                    muscle_force(fl, fv, activation_at(genes, grid, t_to), L0, v_to, p), p)
+                    muscle_force(fl, fv, activation_at(genes, grid, s_to), L0, v_to, p), p)
                 n_rec += 1
             out[0] = L0 + v_to * v_to / (2.0 * g)
             out[1] = t_to + v_to / g
@@ -177,12 +201,12 @@ def cycle_kernel(fl, fv, genes, grid, y0, p, substeps, max_stance, collapse_heig
             return OK, n_rec
         if kink and v < 0.0 and vn > 0.0:
             # Cross the Hill law's kink at v = 0 on a step boundary, keeping RK4's order.
-            tau = _locate(fl, fv, genes, grid, t, y, v, h, p, 1)
-            y, _ = _rk4_t(fl, fv, genes, grid, t, y, v, tau, p)
+            tau = _locate(fl, fv, genes, grid, s, y, v, h, p, 1)
+            y, _ = _rk4_t(fl, fv, genes, grid, s, y, v, tau, p)
             v = 0.0
-            t = t + tau
+            s = s + tau
             continue
-        t, y, v = t_next, yn, vn
+        s, y, v = t_next, yn, vn
         k += 1
 
 
@@ -260,27 +284,33 @@ def hold_step(y, v, F, dt, p, ev):
 
 
 @njit(cache=True, nogil=True)
-def sampled_hops_kernel(fl, fv, genes, grid, y0, Ts, max_steps, p, apex_out, time_out):
+def sampled_hops_kernel(fl, fv, genes, grid, y0, Ts, max_steps, p, apex_out, time_out,
+                        trigger=0, s_apex=0.0, touchdown_time=0.0, period=math.inf):
     """Hops with the force sampled and held every Ts, as the live lockstep loop runs them.
 
     Step k covers [k*Ts, (k+1)*Ts); its force is the muscle law at the state at k*Ts with the
-    activation A(k*Ts - t_apex) of the most recent apex (t_apex = 0 at release). Fills apex heights
-    and times until ``apex_out`` is full or ``max_steps`` ran out; returns the number of apexes.
+    activation A(s(k*Ts)), s the pattern time of the trigger (trigger.py): the anchor is the
+    release at t = 0 (pattern time ``s_apex``, 0 for a real release) and then every event the
+    trigger uses, an event inside step k governing the steps from k+1 on (for the apex trigger:
+    A(k*Ts - t_apex) of the most recent apex). Fills apex heights and times until ``apex_out`` is
+    full or ``max_steps`` ran out; returns the number of apexes.
     """
     ev = np.empty((4, 4))
     y, v = y0, 0.0
-    t_apex = 0.0
+    a_t, a_s = 0.0, s_apex
     count = 0
     for k in range(max_steps):
         t_k = k * Ts
-        a = activation_at(genes, grid, t_k - t_apex)
+        a = activation_at(genes, grid, pattern_time(t_k, a_t, a_s, period))
         F = muscle_force(fl, fv, a, y, v, p)
         y, v, n = hold_step(y, v, F, Ts, p, ev)
         for i in range(n):
-            if ev[i, 0] == APEX:
-                t_apex = t_k + ev[i, 1]
+            kind = int(ev[i, 0])
+            t_ev = t_k + ev[i, 1]
+            a_t, a_s = anchor_after(trigger, kind, t_ev, a_t, a_s, touchdown_time)
+            if kind == APEX:
                 apex_out[count] = ev[i, 2]
-                time_out[count] = t_apex
+                time_out[count] = t_ev
                 count += 1
                 if count == apex_out.shape[0]:
                     return count
