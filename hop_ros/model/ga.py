@@ -76,6 +76,10 @@ class GAResult:
     history: np.ndarray = field(repr=False)   # best fitness per generation
     seed: int | None = None
     config: GAConfig = field(default_factory=GAConfig)
+    # The best individual's cycle time and apex per generation: what a run stopped after that
+    # generation would have returned (the random stream of a shorter run is the same).
+    history_T: np.ndarray = field(default=None, repr=False)
+    history_y1: np.ndarray = field(default=None, repr=False)
 
 
 def _fitness(res, params: Params) -> np.ndarray:
@@ -95,12 +99,16 @@ def optimize(fl: str, fv: str, seed: int | None = 0, params: Params | None = Non
     genes = levels[rng.integers(0, levels.size, size=(n, m))]
     y0 = np.full(n, cfg.y0_initial)
     history = np.empty(cfg.generations)
+    history_T = np.empty(cfg.generations)
+    history_y1 = np.empty(cfg.generations)
     bar = _progress(cfg.generations, f'M[{fl},{fv}] seed {seed}', progress)
     for gen in range(cfg.generations):
         res = simulate_cycles(fl, fv, genes, y0, params, grid_step=cfg.grid_step)
         fit = _fitness(res, params)
         order = np.argsort(-fit, kind='stable')
         history[gen] = fit[order[0]]
+        history_T[gen] = res.T[order[0]]
+        history_y1[gen] = res.y1[order[0]]
         if bar is not None:
             bar.update(1)
             bar.set_postfix_str(f'P={history[gen]:.4f}')
@@ -128,7 +136,7 @@ def optimize(fl: str, fv: str, seed: int | None = 0, params: Params | None = Non
     best = int(order[0])
     return GAResult(genes=genes[best].copy(), y0=float(y0[best]), y1=float(res.y1[best]),
                     T=float(res.T[best]), fitness=float(fit[best]), history=history, seed=seed,
-                    config=cfg)
+                    config=cfg, history_T=history_T, history_y1=history_y1)
 
 
 def _progress(total: int, desc: str, enabled: bool | None):
@@ -197,7 +205,8 @@ def full_activation_candidate(fl: str, fv: str, params: Params | None = None,
     r = simulate_cycles(fl, fv, genes, y, params, grid_step=cfg.grid_step)
     fit = float(_fitness(r, params)[0])
     return GAResult(genes=genes, y0=float(y), y1=float(r.y1[0]), T=float(r.T[0]), fitness=fit,
-                    history=np.array([fit]), seed=None, config=cfg)
+                    history=np.array([fit]), seed=None, config=cfg,
+                    history_T=np.array([float(r.T[0])]), history_y1=np.array([float(r.y1[0])]))
 
 
 def optimize_pattern(fl: str, fv: str, seed: int = 0, repetitions: int = 1,
@@ -211,6 +220,15 @@ def optimize_pattern(fl: str, fv: str, seed: int = 0, repetitions: int = 1,
     the genes no stance used to the nearest used one (:func:`hold_unconstrained`); 'keep' leaves
     the GA's random values in them.
     """
+    return optimize_pattern_runs(fl, fv, seed, repetitions, params, config, progress,
+                                 full_activation, unconstrained)[0]
+
+
+def optimize_pattern_runs(fl: str, fv: str, seed: int = 0, repetitions: int = 1,
+                          params: Params | None = None, config: GAConfig | None = None,
+                          progress: bool | None = None, full_activation: bool = True,
+                          unconstrained: str = 'hold') -> tuple[Pattern, list[GAResult]]:
+    """:func:`optimize_pattern` and the GA runs behind it (their per-generation histories)."""
     if unconstrained not in UNCONSTRAINED_CHOICES:
         raise ModelInputError(f'unconstrained={unconstrained!r}: expected one of '
                               f'{", ".join(UNCONSTRAINED_CHOICES)}')
@@ -241,7 +259,7 @@ def optimize_pattern(fl: str, fv: str, seed: int = 0, repetitions: int = 1,
     })
     return Pattern(fl=fl, fv=fv, activation=tuple(float(g) for g in genes),
                    grid_step=cfg.grid_step, release_height=float(np.clip(best.y0, 1.0, 1.5)),
-                   provenance=provenance)
+                   provenance=provenance), runs
 
 
 def mean_pattern(patterns: list[Pattern], fl: str = 'constant', fv: str = 'constant') -> Pattern:
