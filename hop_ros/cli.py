@@ -19,6 +19,8 @@ from hop_ros.model.activation import RELEASE_RANGE
 from hop_ros.model.errors import ModelInputError
 from hop_ros.model.ga import UNCONSTRAINED_CHOICES
 from hop_ros.model.muscle import LAWS
+from hop_ros.model.trigger import TRIGGERS
+from hop_ros.sweep import SWEEP_PARAMS
 
 EXIT_USAGE = 2
 
@@ -68,55 +70,204 @@ def _cmd_optimize(args) -> int:
     return 0
 
 
+def _write_or_print(data: dict, target: str) -> None:
+    """JSON to stdout ('-') or to a file (atomically)."""
+    from hop_ros.files import json_safe, write_json
+
+    if target == '-':
+        print(json.dumps(json_safe(data), indent=2))
+    else:
+        write_json(target, data)
+        print(f'JSON: {target}')
+
+
 def _cmd_analyze(args) -> int:
     from hop_ros.model.activation import load_pattern
     from hop_ros.model.analysis import analyze_pattern
     from hop_ros.model.params import load_params
+    from hop_ros.model.trigger import nominal_timing
 
     pat = load_pattern(args.file)
     params = load_params(args.params) if args.params else None
     fl, fv = args.fl or pat.fl, args.fv or pat.fv
     release = args.release_height if args.release_height is not None else pat.release_height
+    timing = nominal_timing(fl, fv, pat.genes, release, args.trigger, params,
+                            grid_step=pat.grid_step, control_period=args.control_period)
+    if args.trigger == 'clock':
+        return _analyze_clock(args, pat, fl, fv, timing, params)
     result = analyze_pattern(fl, fv, pat.genes, release, params, grid_step=pat.grid_step,
-                             control_period=args.control_period)
+                             control_period=args.control_period, timing=timing)
     d = result.to_dict()
+    d['trigger'] = timing.to_dict()
+    if math.isfinite(result.yfix) and not result.identity:
+        from hop_ros.model.floquet import height_map_multiplier
+        m = height_map_multiplier(fl, fv, pat.genes, result.yfix, params,
+                                  grid_step=pat.grid_step, control_period=args.control_period,
+                                  timing=timing)
+        d['floquet'] = m.to_dict()
+    if args.json == '-':
+        _write_or_print(d, '-')
+        return 0
+    print(f'M[{fl},{fv}] pattern {args.file}, trigger {args.trigger}')
+    for name in ('yfix', 'S', 'CEL', 'f', 'P'):
+        v = d[name]
+        print(f'  {name:<5} {v:.4f}' if v is not None else f'  {name:<5} -')
+    points = ', '.join(f'{p["y"]:.4f} m (S = {p["S"]:.3f})' for p in d['fixed_points'])
+    print(f'  fixed points: {points or "none"}')
+    conv = d['converges_from']
+    print(f'  converges from every release height {conv["heights"][0]:.2f} ... '
+          f'{conv["heights"][-1]:.2f} m: {"yes" if conv["all"] else "no"}')
     if args.json:
-        print(json.dumps(d, indent=2))
+        _write_or_print(d, args.json)
+    return 0
+
+
+def _analyze_clock(args, pat, fl, fv, timing, params) -> int:
+    from hop_ros.model.floquet import analyze_clock
+
+    c = analyze_clock(fl, fv, pat.genes, timing, params, grid_step=pat.grid_step,
+                      control_period=args.control_period)
+    d = c.to_dict()
+    if args.json == '-':
+        _write_or_print(d, '-')
+        return 0
+    print(f'M[{fl},{fv}] pattern {args.file}, trigger clock (period {timing.period:.6f} s, '
+          f'nominal apex {timing.reference_height:.4f} m)')
+    if c.fixed_point is None:
+        print('  no fixed point of the (height, phase) map found')
     else:
-        print(f'M[{fl},{fv}] pattern {args.file}')
-        for name in ('yfix', 'S', 'CEL', 'f', 'P'):
-            v = d[name]
-            print(f'  {name:<5} {v:.4f}' if v is not None else f'  {name:<5} -')
-        points = ', '.join(f'{p["y"]:.4f} m (S = {p["S"]:.3f})' for p in d['fixed_points'])
-        print(f'  fixed points: {points or "none"}')
-        conv = d['converges_from']
-        print(f'  converges from every release height {conv["heights"][0]:.2f} ... '
-              f'{conv["heights"][-1]:.2f} m: {"yes" if conv["all"] else "no"}')
+        print(f'  fixed point: y = {c.fixed_point[0]:.4f} m, phase = {c.fixed_point[1]:+.2e} s')
+        vals = ', '.join(f'{v.real:+.4f}{v.imag:+.4f}i' for v in c.multipliers.values)
+        print(f'  Floquet multipliers: {vals} (|.| = '
+              f'{", ".join(f"{m:.4f}" for m in c.multipliers.moduli)}; step spread '
+              f'{c.multipliers.spread:.1e})')
+        print(f'  J[0][0] = {c.checks["S_apex_from_J"]:+.4f} (the apex trigger\'s S), '
+              f'J00 - J01/(g t_td) = {c.checks["S_touchdown_from_J"]:+.4f} (the touch-down '
+              f'trigger\'s S)')
+    conv = c.converges_from
+    print(f'  stable: {"yes" if c.stable else "no"}; converges from '
+          f'{sum(conv["converged"])}/{len(conv["converged"])} release heights at phase 0')
+    if args.json:
+        _write_or_print(d, args.json)
     return 0
 
 
 def _cmd_reproduce(args) -> int:
-    from hop_ros.reproduce import format_choices, format_tables, model_choices, reproduce
+    from hop_ros.files import write_json
+    from hop_ros.readings import format_readings
+    from hop_ros.reproduce import (format_choices, format_tables, paper_tables, reproduce,
+                                   run_studies, study_figures)
 
     if args.unconstrained != 'hold' and not args.optimize:
         raise CliError(f'--unconstrained {args.unconstrained}: only meaningful with --optimize '
                        f'(the committed patterns are made with hold)')
+    if args.seeds is not None and args.seeds < 2:
+        raise CliError(f'--seeds {args.seeds}: expected an integer >= 2 (a spread needs seeds)')
+    for target in (args.json, args.results):
+        if target and Path(target).is_dir():
+            raise CliError(f'{target}: is a directory (expected a file to write)')
+    progress = None if args.progress else False
     rep = reproduce(optimize=args.optimize, seed=args.seed, repetitions=args.repetitions,
-                    progress=None if args.progress else False, unconstrained=args.unconstrained,
+                    progress=progress, unconstrained=args.unconstrained, readings=True,
                     save_dir=Path(args.save_patterns) if args.save_patterns else None)
+    studies = run_studies(rep, seeds=args.seeds or 0, triggers=args.triggers,
+                          sweeps=args.sweeps, sweep_points=args.sweep_points,
+                          reoptimized_points=args.sweep_reoptimized, jobs=args.jobs,
+                          progress=progress)
     print(format_tables(rep))
-    choices = model_choices()
-    print(format_choices(choices))
+    print(format_choices(studies.choices))
+    if rep.readings:
+        print()
+        print(format_readings(rep.readings, rep.readings_findings()))
+    if studies.seed_study is not None:
+        from hop_ros.seed_study import format_seed_study
+        print()
+        print(format_seed_study(studies.seed_study,
+                                {f'M[{k}]': a.S for k, a in rep.table2.items()}))
+    if studies.triggers is not None:
+        from hop_ros.trigger_study import format_trigger_study
+        print()
+        print(format_trigger_study(studies.triggers))
+    from hop_ros.explanations import format_checks
+    print()
+    print(format_checks(studies.checks))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(dict(rep.to_dict(), model_choices=choices),
-                                              indent=2), encoding='utf-8')
+        write_json(args.json, dict(rep.to_dict(), **studies.to_dict()))
         print(f'JSON: {args.json}')
+    figs, paper_figs = {}, []
     if args.figures:
         from hop_ros.figures import all_figures
-        paths = all_figures(rep, Path(args.figures))
-        print('figures: ' + ', '.join(str(p) for p in paths))
+        paper_figs = all_figures(rep, Path(args.figures))
+        figs = study_figures(rep, studies, Path(args.figures))
+        print('figures: ' + ', '.join(str(p) for p in [*paper_figs, *figs.values()]))
+    if args.results:
+        from hop_ros.results_page import write_results
+        command = 'hop-ros ' + ' '.join(_as_given(args.argv))
+        write_results(args.results, rep, studies, figs, command, paper_tables(), paper_figs)
+        print(f'results: {args.results}')
     return 0
+
+
+def _as_given(argv: list[str]) -> list[str]:
+    """The command line as typed, for the results page (without --progress)."""
+    return [a for a in argv if a != '--progress']
+
+
+def _cmd_sweep(args) -> int:
+    import numpy as np
+
+    from hop_ros.model.activation import load_pattern
+    from hop_ros.model.params import load_params
+    from hop_ros.sweep import format_sweep, sweep, write_json as write_sweep
+
+    if (args.values is None) == (args.linspace is None):
+        raise CliError('expected exactly one of --values v1 v2 ... or --linspace START STOP N')
+    if args.linspace is not None:
+        start, stop, n = args.linspace
+        if not float(n).is_integer() or n < 1:
+            raise CliError(f'--linspace N={n:g}: expected a whole number >= 1')
+        values = list(np.linspace(start, stop, int(n)))
+    else:
+        values = args.values
+    for target in (args.json, args.plot):
+        if target and Path(target).is_dir():
+            raise CliError(f'{target}: is a directory (expected a file to write)')
+    params = load_params(args.params) if args.params else None
+    pattern = load_pattern(args.pattern) if args.pattern else None
+    result = sweep(args.fl, args.fv, args.param, values, reoptimize=args.reoptimize,
+                   pattern=pattern, params=params, jobs=args.jobs,
+                   progress=None if args.progress else False, seed=args.seed,
+                   repetitions=args.repetitions)
+    print(format_sweep(result))
+    if args.json:
+        write_sweep(result, args.json)
+        print(f'JSON: {args.json}')
+    if args.plot:
+        from hop_ros.figures import figure_sweep_panels
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        figure_sweep_panels(Path(args.plot), result)
+        print(f'plot: {args.plot}')
+    return 0
+
+
+def _finite(value: str) -> float:
+    try:
+        x = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{value!r}: expected a number') from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f'{value!r}: expected a finite number')
+    return x
+
+
+def _positive_int(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{value!r}: expected a whole number') from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f'{value!r}: expected a whole number >= 1')
+    return n
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -144,23 +295,61 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--release-height', type=_height, help='override the file\'s release height')
     p.add_argument('--control-period', type=float,
                    help='analyse the sampled-control model (force held over this period, s)')
+    p.add_argument('--trigger', choices=TRIGGERS, default='apex',
+                   help='what starts the pattern: apex (the paper), touchdown, or a free clock '
+                        'with the nominal period (2-D map with Floquet multipliers)')
     p.add_argument('--params', help='parameter YAML (default: config/params.yaml)')
-    p.add_argument('--json', action='store_true', help='print JSON')
+    p.add_argument('--json', nargs='?', const='-', metavar='FILE',
+                   help='write JSON to FILE (without FILE: print it instead of the summary)')
     p.set_defaults(func=_cmd_analyze)
 
-    p = sub.add_parser('reproduce', help='Tables 2 and 3 beside the paper\'s, and Figures 2-5')
+    p = sub.add_parser('reproduce', help='Tables 2 and 3 beside the paper\'s, the readings of '
+                       'Table 3, the checked explanations, and the studies behind them')
     p.add_argument('--optimize', action='store_true',
                    help='re-run the GA (3 repetitions per model, best kept) instead of using the '
-                        'committed patterns')
+                        'committed patterns (also for the keep and fitness_hop readings)')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--repetitions', type=int, default=3)
     p.add_argument('--save-patterns', help='with --optimize: write the patterns to this directory')
     p.add_argument('--unconstrained', choices=UNCONSTRAINED_CHOICES, default='hold',
                    help='with --optimize: what to do with genes no stance used (default hold)')
+    p.add_argument('--seeds', type=int, metavar='N',
+                   help='seed study: the GA with seeds 0 ... N-1 for every model (minutes)')
+    p.add_argument('--triggers', action='store_true',
+                   help='trigger study: apex, touch-down and clock trigger for all nine models')
+    p.add_argument('--sweeps', action='store_true',
+                   help='sensitivity sweeps of mu (Fv linear) and vmax (Fv Hill) (minutes)')
+    p.add_argument('--sweep-points', type=_positive_int, default=50,
+                   help='values per sweep with the pattern fixed (default 50)')
+    p.add_argument('--sweep-reoptimized', type=int, default=6,
+                   help='values per sweep with the GA re-run (default 6; 0: none)')
+    p.add_argument('--jobs', type=_positive_int, help='worker threads for the sweeps')
     p.add_argument('--json', help='write the results as JSON to this file')
     p.add_argument('--figures', help='write PNG figures to this directory')
+    p.add_argument('--results', help='write the results page (Markdown, e.g. docs/results.md); '
+                   'figures linked from it need --figures')
     p.add_argument('--progress', action='store_true')
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser('sweep', help='S, yfix, CEL, f of one model against one Table 1 value')
+    p.add_argument('--fl', type=_law, required=True, help='force-length law')
+    p.add_argument('--fv', type=_law, required=True, help='force-velocity law')
+    p.add_argument('--param', required=True, help=f'Table 1 value: {", ".join(SWEEP_PARAMS)}')
+    p.add_argument('--values', type=_finite, nargs='+', metavar='V', help='the values')
+    p.add_argument('--linspace', type=_finite, nargs=3, metavar=('START', 'STOP', 'N'),
+                   help='N values from START to STOP (instead of --values)')
+    p.add_argument('--reoptimize', action='store_true',
+                   help='re-run the GA for every value (default: the committed pattern fixed)')
+    p.add_argument('--pattern', help='pattern file to hold fixed (default: the committed one)')
+    p.add_argument('--seed', type=int, default=0, help='with --reoptimize: first GA seed')
+    p.add_argument('--repetitions', type=_positive_int, default=3,
+                   help='with --reoptimize: GA runs per value, best kept (default 3)')
+    p.add_argument('--jobs', type=_positive_int, help='worker threads (default: the CPUs)')
+    p.add_argument('--params', help='parameter YAML (default: config/params.yaml)')
+    p.add_argument('--json', help='write the sweep as JSON to this file')
+    p.add_argument('--plot', help='write a PNG of S, yfix, CEL, f against the value')
+    p.add_argument('--progress', action='store_true', help='show a progress bar even if not a tty')
+    p.set_defaults(func=_cmd_sweep)
 
     suite.register(sub)
     bag_cli.register(sub)
@@ -170,6 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return int(args.func(args) or 0)
     except (ModelInputError, BagError, CliError) as exc:

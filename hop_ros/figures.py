@@ -128,3 +128,152 @@ def all_figures(rep, out_dir: Path, params: Params | None = None) -> list[Path]:
         _return_maps(out_dir / 'figure5_return_maps_mean.png', rep.table3,
                      lambda k: rep.mean, 'Return maps, mean activation', params),
     ]
+
+
+# --- the studies of issue 12: seeds, sweeps, readings, triggers ---------------------------------
+
+def figure_seed_study(path: Path, study, committed_S: dict, paper_S: dict) -> Path:
+    """S of every GA seed per model (dots), the committed pattern's S (bar), the paper's (x)."""
+    plt = _plt()
+    keys = list(study.S)
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    rng = np.random.default_rng(0)
+    for i, k in enumerate(keys):
+        s = np.array([np.nan if v is None else v for v in study.S[k]], dtype=float)
+        ax.plot(i + rng.uniform(-0.15, 0.15, s.size), s, 'o', ms=3.5, color='C0', alpha=0.7,
+                label='GA seeds' if i == 0 else None)
+        if committed_S.get(k) is not None:
+            ax.plot([i - 0.3, i + 0.3], [committed_S[k]] * 2, '-', color='C3', lw=2,
+                    label='committed pattern' if i == 0 else None)
+        if paper_S.get(k) is not None:
+            ax.plot(i, paper_S[k], 'x', color='k', ms=8, mew=2,
+                    label='paper' if i == 0 else None)
+    ax.axhline(1, color='0.6', lw=0.8, ls='--')
+    ax.axhline(-1, color='0.6', lw=0.8, ls='--')
+    ax.set_xticks(range(len(keys)), [k.replace('M[', '').replace(']', '') for k in keys],
+                  rotation=30, ha='right', fontsize=8)
+    ax.set_ylabel('S = dy1/dy0 at the fixed point')
+    ax.set_title(f'S across {len(study.seeds)} GA seeds per model (optimal patterns)')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc='lower left')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+_SWEEP_LABEL = {'mu': 'µ [s/m] (linear Fv slope)', 'vmax': 'vmax [m/s] (Hill Fv)'}
+
+
+def figure_sweeps(path: Path, fixed: list, reoptimized: list | None = None,
+                  paper_value: float | None = None, quantity: str = 'S') -> Path:
+    """One quantity against the swept parameter, one line per model (pattern fixed), dots for
+    the GA re-run per value."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for i, r in enumerate(fixed):
+        ax.plot(r.values, r.column(quantity), '-', color=f'C{i}',
+                label=f'M[{r.fl},{r.fv}], pattern fixed')
+    for i, r in enumerate(reoptimized or []):
+        ax.plot(r.values, r.column(quantity), 'o', color=f'C{i}', ms=5, mfc='none',
+                label=f'M[{r.fl},{r.fv}], GA per value')
+    param = fixed[0].param
+    if paper_value is not None:
+        ax.axvline(paper_value, color='0.5', ls=':', lw=1, label='Table 1')
+    if quantity == 'S':
+        ax.axhline(-1, color='0.6', lw=0.8, ls='--')
+        ax.axhline(1, color='0.6', lw=0.8, ls='--')
+    ax.set_xlabel(_SWEEP_LABEL.get(param, param))
+    ax.set_ylabel(quantity)
+    ax.set_title(f'{quantity} against {param}')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def figure_sweep_panels(path: Path, result, quantities=('S', 'yfix', 'CEL', 'f')) -> Path:
+    """`hop-ros sweep --plot`: every quantity of one sweep against the parameter."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(quantities), figsize=(3.2 * len(quantities), 3.2))
+    for ax, q in zip(np.atleast_1d(axes), quantities):
+        ax.plot(result.values, result.column(q), 'o-' if result.reoptimize else '-', ms=3)
+        ax.set_xlabel(_SWEEP_LABEL.get(result.param, result.param), fontsize=8)
+        ax.set_title(q, fontsize=9)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f'M[{result.fl},{result.fv}]: sweep of {result.param} '
+                 f'({"GA per value" if result.reoptimize else "pattern fixed"})', fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def figure_readings(path: Path, readings: dict, params: Params | None = None) -> Path:
+    """Return maps of the Fv-constant models with the mean pattern of each Table 3 reading."""
+    plt = _plt()
+    params = params or Params()
+    names = list(readings)
+    fig, axes = plt.subplots(3, len(names), figsize=(3.1 * len(names), 8.2), sharex=True,
+                             sharey=True)
+    y0 = np.linspace(1.0, 1.3, 241)
+    for j, name in enumerate(names):
+        mean = readings[name].mean
+        for i, fl in enumerate(LAWS):
+            ax = axes[i, j]
+            y1 = return_map(fl, 'constant', mean.genes, y0, params, grid_step=mean.grid_step)
+            ax.plot(y0, y0, 'k--', lw=0.8)
+            ax.axvspan(1.01, 1.20, color='0.93')
+            ax.plot(y0, y1, 'C0', lw=1.8)
+            cell = readings[name].cells()[f'M[{fl},constant]']
+            if cell['yfix'] is not None:
+                ax.plot(cell['yfix'], cell['yfix'], 'o', ms=5,
+                        color='C2' if cell['stable'] else 'C3')
+            ax.set_title(f'{name}: M[{fl},constant]', fontsize=8)
+            ax.set_xlim(1.0, 1.3)
+            ax.set_ylim(1.0, 1.6)
+            ax.grid(alpha=0.3)
+            if i == 2:
+                ax.set_xlabel('y0 [m]')
+            if j == 0:
+                ax.set_ylabel('y1 [m]')
+    fig.suptitle('Fv-constant models, mean pattern under each reading (grey: 1.01-1.20 m; '
+                 'green: stable fixed point in range, red: not)', fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def figure_clock_multipliers(path: Path, triggers: dict) -> Path:
+    """Floquet multipliers of the clock trigger in the complex plane, both pattern sets."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
+    phi = np.linspace(0, 2 * np.pi, 300)
+    markers = {'constant': 's', 'linear': 'o', 'hill': '^'}
+    for ax, part in zip(axes, ('optimal', 'mean')):
+        ax.plot(np.cos(phi), np.sin(phi), 'k-', lw=0.8)
+        for k, row in triggers[part].items():
+            fl, fv = k[2:-1].split(',')
+            for m in row['clock'].get('multipliers', []):
+                ax.plot(m[0], m[1], markers[fv], color=f'C{LAWS.index(fl)}', ms=6, mfc='none',
+                        label=k)
+        handles, labels = ax.get_legend_handles_labels()
+        uniq = dict(zip(labels, handles))
+        ax.legend(uniq.values(), uniq.keys(), fontsize=6, loc='lower left', ncol=1)
+        ax.set_title(f'clock trigger, {part} pattern{"s" if part == "optimal" else ""}',
+                     fontsize=9)
+        ax.set_xlabel('Re')
+        ax.set_ylabel('Im')
+        ax.set_aspect('equal')
+        ax.set_xlim(-4, 1.6)
+        ax.set_ylim(-1.6, 1.6)
+        ax.grid(alpha=0.3)
+    fig.suptitle('Floquet multipliers of the (apex height, phase) map: stable inside the unit '
+                 'circle (marker = Fv, colour = Fl)', fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

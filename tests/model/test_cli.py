@@ -78,3 +78,70 @@ def test_unwritable_output(tmp_path):
     assert_usage_error(run('optimize', '--fl', 'hill', '--fv', 'hill', '--population', '8',
                            '--generations', '1', '--out', str(blocker / 'p.yaml')),
                        str(blocker))
+
+
+def test_analyze_clock_trigger_writes_floquet_multipliers(tmp_path):
+    out = tmp_path / 'clock.json'
+    r = run('analyze', str(pattern_path('hill', 'hill')), '--trigger', 'clock', '--json', str(out))
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    assert d['trigger'] == 'clock' and d['timing']['period'] == pytest.approx(0.4996, abs=1e-4)
+    mult = d['floquet']['multipliers']
+    assert len(mult) == 2 and d['stable'] is False and max(d['floquet']['moduli']) > 1
+    apex = json.loads(run('analyze', str(pattern_path('hill', 'hill')), '--json').stdout)
+    assert d['checks']['S_apex_from_J'] == pytest.approx(apex['S'], abs=1e-6)
+    assert [row['step'] for row in d['floquet']['step_study']] == [1e-3, 1e-4, 1e-5, 1e-6]
+    assert 'Floquet multipliers' in r.stdout
+
+
+def test_analyze_touchdown_trigger_json_to_stdout_and_file(tmp_path):
+    r = run('analyze', str(pattern_path('hill', 'hill')), '--trigger', 'touchdown', '--json')
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d['trigger']['trigger'] == 'touchdown' and 0 < d['S'] < 1
+    assert d['floquet']['multipliers'][0]['re'] == pytest.approx(d['S'], abs=1e-8)
+    out = tmp_path / 'td.json'
+    r = run('analyze', str(pattern_path('hill', 'hill')), '--trigger', 'touchdown',
+            '--json', str(out))
+    assert r.returncode == 0 and json.loads(out.read_text())['S'] == d['S']
+
+
+def test_sweep_writes_json_and_plot(tmp_path):
+    js, png = tmp_path / 's.json', tmp_path / 's.png'
+    r = run('sweep', '--fl', 'hill', '--fv', 'linear', '--param', 'µ', '--values', '0.2', '0.25',
+            '0.3', '--json', str(js), '--plot', str(png))
+    assert r.returncode == 0, r.stderr
+    d = json.loads(js.read_text())
+    assert d['param'] == 'mu' and [row['value'] for row in d['rows']] == [0.2, 0.25, 0.3]
+    assert all(-1 < row['S'] < 0 for row in d['rows'])
+    assert png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize('args,needles', [
+    (['--param', 'speed', '--values', '1'], ["'speed'", 'mu']),
+    (['--param', 'vmax', '--values', '-3', '2'], ['vmax=2.0', '< 0']),
+    (['--param', 'mu', '--values', 'nan'], ["'nan'", 'finite']),
+    (['--param', 'mu'], ['--values', '--linspace']),
+    (['--param', 'mu', '--linspace', '0.1', '0.2', '2.5'], ['N=2.5']),
+])
+def test_sweep_user_errors(args, needles):
+    assert_usage_error(run('sweep', '--fl', 'hill', '--fv', 'linear', *args), *needles)
+
+
+def test_reproduce_writes_the_table3_readings(tmp_path):
+    out = tmp_path / 'r.json'
+    page = tmp_path / 'docs' / 'results.md'
+    r = run('reproduce', '--json', str(out), '--results', str(page), timeout=600)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    readings = d['table3_readings']
+    assert set(readings) == {'hold', 'keep', 'max_to_contact_end', 'fitness_hop'}
+    assert readings['max_to_contact_end']['M[hill,constant]']['stable'] is False
+    assert readings['keep']['M[hill,constant]']['stable'] is True
+    assert {c['id'] for c in d['explanations']} >= {'claim2_performance', 'claim4_mean_pattern'}
+    text = page.read_text()
+    assert 'Claim 4, corrected' in text and 'hop-ros reproduce --json' in text
+
+
+def test_reproduce_refuses_a_seed_study_of_one_seed():
+    assert_usage_error(run('reproduce', '--seeds', '1'), '--seeds 1', '>= 2')
