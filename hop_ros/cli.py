@@ -209,8 +209,17 @@ def _cmd_reproduce(args) -> int:
 
 
 def _as_given(argv: list[str]) -> list[str]:
-    """The command line as typed, for the results page (without --progress)."""
-    return [a for a in argv if a != '--progress']
+    """The command line that regenerates the results page: as typed, without --progress and
+    --json FILE (neither changes the page)."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == '--json':
+            skip = True
+        elif a != '--progress' and not a.startswith('--json='):
+            out.append(a)
+    return out
 
 
 def _cmd_sweep(args) -> int:

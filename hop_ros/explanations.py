@@ -364,7 +364,7 @@ def triggers_check(triggers) -> list[dict]:
     fvc = {k: v['stable_under'] for k, v in mean.items() if k.endswith(',constant]')}
     oth = {k: v['stable_under'] for k, v in mean.items() if not k.endswith(',constant]')}
     opt = {k: v['stable_under'] for k, v in triggers['optimal'].items()}
-    dets = {k: v['clock'].get('determinant') for part in ('optimal', 'mean')
+    dets = {f'{part} {k}': v['clock'].get('determinant') for part in ('optimal', 'mean')
             for k, v in triggers[part].items() if k.endswith(',constant]')}
     worst_apex = max(abs(v['clock']['checks']['apex_difference'])
                      for part in ('optimal', 'mean') for v in triggers[part].values()
@@ -372,17 +372,38 @@ def triggers_check(triggers) -> list[dict]:
     worst_td = max(abs(v['clock']['checks']['touchdown_difference'])
                    for part in ('optimal', 'mean') for v in triggers[part].values()
                    if v['clock'].get('checks', {}).get('touchdown_difference') is not None)
-    fv_only_apex = all('clock' not in s for s in fvc.values())
+    fv_never_clock = all('clock' not in s for s in fvc.values())
+    verdicts = {f'{part} {k}': v['clock'].get('verdict') for part in ('optimal', 'mean')
+                for k, v in triggers[part].items() if k.endswith(',constant]')}
+    fvc_apex = all('apex' in s for s in fvc.values())
+    others_clock = [v['clock'] for part in ('optimal', 'mean') for k, v in triggers[part].items()
+                    if not k.endswith(',constant]')]
+    flip = all(c.get('verdict') == 'unstable' and min(m[0] for m in c['multipliers']) < -1
+               for c in others_clock)
+    # The paper's claim as a trigger test: stable under every trigger iff Fv is linear or Hill.
+    fv_always = all(set(s) == {'apex', 'touchdown', 'clock'} for s in oth.values())
+    fvc_never = all(not s for s in fvc.values())
+    text = ('Mean pattern, stable under: ' + '; '.join(f'{k} {", ".join(v) or "none"}'
+                                                      for k, v in {**fvc, **oth}.items())
+            + '. Optimal patterns: ' + '; '.join(f'{k} {", ".join(v) or "none"}'
+                                                 for k, v in opt.items()) + '. ')
+    if fvc_apex:
+        text += ('With the mean pattern every Fv-constant model is stable under the apex trigger: '
+                 'the timing of the pattern against the hop stabilises it without any Fv. ')
+    text += ('On the free clock no Fv-constant map is stable: they are ' + ' or '.join(
+        sorted({v for v in verdicts.values() if v})) + ', with det J = 1. ')
+    if flip:
+        text += ('Every Fv-linear/Hill model, with its optimal pattern and with the mean, is '
+                 'unstable on the clock through a multiplier below -1: their stability needs the '
+                 'pattern to be restarted by the hop (apex or touch-down).')
     out = [_check(
-        'section_4_1_triggers', 'Section 4.1 under other triggers: with the mean pattern the '
-        'Fv-constant models are stable only through the timing of the apex trigger; the Fv-'
-        'linear/Hill models stay stable when the pattern starts at touch-down', None,
-        'Mean pattern, stable under: ' + '; '.join(f'{k} {", ".join(v) or "none"}'
-                                                   for k, v in mean.items())
-        + '. Optimal patterns: ' + '; '.join(f'{k} {", ".join(v) or "none"}'
-                                             for k, v in opt.items()) + '.',
-        {'mean': {k: v for k, v in {**fvc, **oth}.items()}, 'optimal': opt,
-         'fv_constant_never_stable_on_the_clock': fv_only_apex},
+        'section_4_1_triggers', 'Section 4.1 ("the stabilizing effect rather originates from the '
+        'force-velocity relation than from the shape of the activation pattern") as a trigger '
+        'test on the mean pattern: every Fv-linear/Hill model is stable under all three triggers '
+        'and no Fv-constant model under any', bool(fv_always and fvc_never), text,
+        {'mean': {**fvc, **oth}, 'optimal': opt, 'clock_verdicts_fv_constant': verdicts,
+         'fv_constant_never_stable_on_the_clock': fv_never_clock,
+         'fv_linear_hill_unstable_on_the_clock_by_flip': flip},
         'hop-ros reproduce --triggers'),
         _check(
         'clock_cross_checks', "The clock's Jacobian reproduces the apex trigger's S (its [0][0] "

@@ -74,8 +74,10 @@ def _tables(rep, paper, study) -> list[str]:
             out.append('| ' + ' | '.join(cells) + ' |')
         out.append('')
     out.append('Each cell: ours / paper. S is the committed pattern\'s slope at its primary fixed '
-               'point (the one its release height leads to); "converges": release heights '
-               '1.01 ... 1.20 m from which the iterated map reaches a stable fixed point.')
+               'point (the one its release height leads to), "stable" means \\|S\\| < 1 there '
+               'wherever it lies; "converges": release heights 1.01 ... 1.20 m from which the '
+               'iterated map reaches a stable fixed point. The readings below also ask that the '
+               'fixed point lie inside the paper\'s 1.01 ... 1.20 m.')
     out.append('')
     return out
 
@@ -178,7 +180,7 @@ def _trigger_cell(c, trigger) -> str:
             return 'no fixed point'
         vals = ', '.join(f'{m[0]:+.3f}{m[1]:+.3f}i' if abs(m[1]) > 1e-9 else f'{m[0]:+.3f}'
                          for m in c['multipliers'])
-        return f'{vals} ({"stable" if c["stable"] else "not stable"})'
+        return f'{vals} ({c["verdict"]})'
     if c['yfix'] is None:
         return 'no fixed point'
     if c['identity']:
@@ -226,10 +228,9 @@ def _sweeps(sw, figs, page) -> list[str]:
         rows = []
         for r in v['fixed']:
             stable = [x['value'] for x in r.rows if x['stable']]
-            rows.append(f'M[{r.fl},{r.fv}] stable for {param} in '
-                        + (f'{min(stable):g} ... {max(stable):g}' if stable else 'none')
-                        + f' of the {len(r.rows)} values {r.rows[0]["value"]:g} ... '
-                          f'{r.rows[-1]["value"]:g}')
+            rows.append(f'M[{r.fl},{r.fv}] stable at {len(stable)} of the {len(r.rows)} values '
+                        f'{r.rows[0]["value"]:g} ... {r.rows[-1]["value"]:g}'
+                        + (f' (from {min(stable):.4g} to {max(stable):.4g})' if stable else ''))
         out += ['- ' + '; '.join(rows) + ' (pattern fixed).', '']
         if key in figs:
             out += [f'![S against {param}]({_rel(figs[key], page)})', '']

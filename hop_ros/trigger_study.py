@@ -64,6 +64,7 @@ def trigger_row(fl: str, fv: str, pattern, params: Params | None = None) -> dict
     if c.multipliers is not None:
         cell['multipliers'] = [[v.real, v.imag] for v in c.multipliers.values]
         cell['moduli'] = c.multipliers.moduli
+        cell['verdict'] = c.multipliers.verdict
         cell['jacobian'] = c.multipliers.jacobian
         cell['step_spread'] = c.multipliers.spread
         J = c.multipliers.jacobian
@@ -94,7 +95,7 @@ def _cell(c: dict, trigger: str) -> str:
         if 'moduli' not in c:
             return 'no fixed point'
         mods = '/'.join(f'{m:.2f}' for m in c['moduli'])
-        return f'|l| {mods} {"yes" if c["stable"] else "no"}'
+        return f'|l| {mods} {c["verdict"]}'
     if c['yfix'] is None:
         return 'no fixed point'
     if c['identity']:

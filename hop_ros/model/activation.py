@@ -1,7 +1,8 @@
 """Activation patterns: genes on a grid from the apex, linear interpolation, and the pattern file.
 
 A pattern is a vector of genes a_i at t_i = i * grid_step after the apex (t = 0 at release); A(t)
-interpolates linearly between them and holds the last gene after the grid (MODEL.md, 2.4).
+interpolates linearly between them and holds the last gene after the grid (docs/model.md,
+"Activation patterns").
 """
 
 from __future__ import annotations

@@ -28,6 +28,10 @@ from hop_ros.model.trigger import PatternTiming
 
 STEPS = (1e-3, 1e-4, 1e-5, 1e-6)   # finite-difference steps of the study [m] and [s]
 REPORTED_STEP = SLOPE_STEP          # the step whose multipliers are reported (S uses it too)
+# A multiplier this close to the unit circle is neutral (the paper's "indifferent"), not stable:
+# a conservative stance on the clock has multipliers exactly on it, which the differences put
+# within ~1e-5 of it on either side.
+NEUTRAL_TOL = 1e-3
 
 
 def wrap_phase(phi, period: float):
@@ -62,7 +66,18 @@ class Multipliers:
 
     @property
     def stable(self) -> bool:
-        return bool(self.values) and max(self.moduli) < 1.0
+        """Every multiplier inside the unit circle, by more than NEUTRAL_TOL."""
+        return bool(self.values) and max(self.moduli) < 1.0 - NEUTRAL_TOL
+
+    @property
+    def verdict(self) -> str:
+        """'stable', 'neutral' (largest |multiplier| within NEUTRAL_TOL of 1) or 'unstable'."""
+        if not self.values:
+            return 'unknown'
+        top = max(self.moduli)
+        if abs(top - 1.0) <= NEUTRAL_TOL:
+            return 'neutral'
+        return 'stable' if top < 1.0 else 'unstable'
 
     @property
     def spread(self) -> float:
@@ -80,6 +95,7 @@ class Multipliers:
         return json_safe({'point': self.point, 'jacobian': self.jacobian,
                           'multipliers': [_cplx(v) for v in self.values],
                           'moduli': self.moduli, 'stable': self.stable,
+                          'verdict': self.verdict,
                           'step_spread': self.spread, 'step_study': self.step_study})
 
 

@@ -4,8 +4,8 @@ The scalar kernels are compiled with numba and are the single implementation use
 batched cycle integrator and the GA call them from compiled code, the actuator node calls
 :func:`muscle_force` from Python (about a microsecond a call).
 
-Signs (MODEL.md): L = min(y, L0) is the leg length, v = dy/dt its rate; v > 0 is extension
-(concentric), v < 0 compression (eccentric).
+Signs (docs/model.md, "The muscle"): L = min(y, L0) is the leg length, v = dy/dt its rate;
+v > 0 is extension (concentric), v < 0 compression (eccentric).
 """
 
 from __future__ import annotations

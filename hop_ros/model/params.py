@@ -13,9 +13,9 @@ import numpy as np
 
 from hop_ros.model.errors import ModelInputError
 
-# The three readings of the Hill force-length width (MODEL.md, "Force-length Fl").
+# The three readings of the Hill force-length width (docs/model.md, "Ambiguities").
 FL_HILL_WIDTHS = ('touchdown_0.8', 'literal', 'w_absolute')
-# What the fitness calls "height" (MODEL.md, "Fitness"): the apex y1, or the hop y1 - L0.
+# What the fitness calls "height" (docs/model.md, "Ambiguities"): apex y1, or hop y1 - L0.
 FITNESS_HEIGHTS = ('apex', 'hop')
 
 

@@ -61,7 +61,7 @@ def test_model_choices_match_the_reimplementation():
     from hop_ros.reproduce import model_choices
 
     rows = {r['choice']: r['value'] for r in model_choices()}
-    # MODEL.md: 1.1324 m literal, 1.1353 m w alone, 1.1380 m width for Fl(L0) = 0.8.
+    # docs/model.md: 1.1324 m literal, 1.1353 m w alone, 1.1380 m width for Fl(L0) = 0.8.
     assert rows['fl_hill_width=literal'] == pytest.approx(1.1324, abs=2e-4)
     assert rows['fl_hill_width=w_absolute'] == pytest.approx(1.1353, abs=2e-4)
     assert rows['fl_hill_width=touchdown_0.8'] == pytest.approx(1.1380, abs=2e-4)
