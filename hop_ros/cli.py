@@ -91,8 +91,10 @@ def _cmd_analyze(args) -> int:
     params = load_params(args.params) if args.params else None
     fl, fv = args.fl or pat.fl, args.fv or pat.fv
     release = args.release_height if args.release_height is not None else pat.release_height
+    # The trigger's timing comes from the continuous model's nominal hop, also when the sampled
+    # model is analysed: a live node and every analysis of the pattern use the same numbers.
     timing = nominal_timing(fl, fv, pat.genes, release, args.trigger, params,
-                            grid_step=pat.grid_step, control_period=args.control_period)
+                            grid_step=pat.grid_step)
     if args.trigger == 'clock':
         return _analyze_clock(args, pat, fl, fv, timing, params)
     result = analyze_pattern(fl, fv, pat.genes, release, params, grid_step=pat.grid_step,

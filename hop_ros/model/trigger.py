@@ -180,12 +180,13 @@ class PatternClock:
 
     @classmethod
     def for_pattern(cls, pattern, trigger: str, fl: str | None = None, fv: str | None = None,
-                    params=None, control_period: float | None = None, **kwargs) -> 'PatternClock':
+                    params=None, **kwargs) -> 'PatternClock':
         """The clock of ``pattern`` (activation.Pattern) on M[fl, fv] (default: the pattern's)
-        with the trigger's nominal timing (:func:`nominal_timing`)."""
+        with the trigger's nominal timing (:func:`nominal_timing` of the continuous model, which
+        is what ``hop-ros analyze --trigger`` uses too, also with --control-period)."""
         timing = nominal_timing(fl or pattern.fl, fv or pattern.fv, pattern.genes,
                                 pattern.release_height, trigger, params,
-                                grid_step=pattern.grid_step, control_period=control_period)
+                                grid_step=pattern.grid_step)
         return cls(timing, pattern.genes, pattern.grid_step, **kwargs)
 
     def reset(self) -> None:

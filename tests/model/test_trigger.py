@@ -183,3 +183,16 @@ def test_pattern_clock_events():
 def test_bad_timing_is_one_clear_error(kwargs, needle):
     with pytest.raises(ModelInputError, match=needle):
         PatternTiming(**kwargs)
+
+
+def test_sampled_model_under_the_touchdown_trigger(hill_hill):
+    # What a live run with trigger=touchdown is compared with: the sampled model (1 kHz) with the
+    # continuous model's nominal timing, which PatternClock.for_pattern also uses.
+    clock = PatternClock.for_pattern(hill_hill, 'touchdown')
+    cont = analyze_pattern('hill', 'hill', hill_hill.genes, hill_hill.release_height,
+                           timing=clock.timing)
+    samp = analyze_pattern('hill', 'hill', hill_hill.genes, hill_hill.release_height,
+                           control_period=1e-3, timing=clock.timing)
+    assert clock.timing.touchdown_time == pytest.approx(t_touchdown(cont.yfix), abs=1e-12)
+    assert samp.stable and samp.S == pytest.approx(cont.S, abs=0.01)
+    assert samp.yfix == pytest.approx(cont.yfix, abs=2e-3) and samp.yfix != cont.yfix
