@@ -227,7 +227,7 @@ def _fixed_point_near(fl, fv, genes, y0, params, grid_step, bracket):
 
 # --- Table 3 ---------------------------------------------------------------------------------
 
-def mean_pattern_mechanism(rep, params) -> dict:
+def mean_pattern_mechanism(rep, params, study=None) -> dict:
     """Claim 4 corrected: what makes the Fv-constant fixed points of the mean pattern."""
     mean = rep.mean
     step = mean.grid_step
@@ -294,6 +294,14 @@ def mean_pattern_mechanism(rep, params) -> dict:
     finding += (f'Fixed points with the committed mean: '
                  + ', '.join(f'{k} {v:.4f} m' for k, v in pts.items())
                  + f'; {len(above)} of 3 above the paper\'s 1.20 m.')
+    if study is not None and study.table3:
+        per = {f'M[{fl},constant]': study.table3[f'M[{fl},constant]'] for fl in LAWS}
+        numbers['seed_means'] = {k: {'stable_in_range': f'{sum(v["stable"])}/{len(v["stable"])}',
+                                     'S': v['S'], 'yfix': v['yfix']} for k, v in per.items()}
+        finding += (f' With the mean of each seed\'s six patterns ({len(study.seeds)} seeds) the '
+                    'Fv-constant rows have a stable fixed point in 1.01 ... 1.20 m in '
+                    + ', '.join(f'{sum(v["stable"])}/{len(v["stable"])} ({k})'
+                                for k, v in per.items()) + ' of the seeds.')
     return _check(
         'claim4_mean_pattern', 'Corrected claim 4: the Fv-constant fixed points of the mean '
         'pattern are made by an activation deficit after the ramp (one weakly constrained held '
@@ -443,7 +451,7 @@ def check_all(rep, paper, choices, params, study=None, triggers=None) -> list[di
     checks = [fv_constant_rows(rep, paper), full_activation(rep, params),
               performance_and_f(rep, paper, study), ordering_committed(rep),
               ordering_seeds(study), gene_sensitivity(rep, params),
-              mean_pattern_mechanism(rep, params), readings_findings(rep),
+              mean_pattern_mechanism(rep, params, study), readings_findings(rep),
               model_choice_checks(choices), clamp_never_acts(rep, params),
               second_fixed_point(rep)]
     checks += triggers_check(triggers)

@@ -52,7 +52,7 @@ def _tables(rep, paper, study) -> list[str]:
             ('table2', rep.table2, paper['table2'], 'Table 2: optimal activation'),
             ('table3', rep.table3, paper['table3'], 'Table 3: mean activation (hold reading)')):
         out += [f'### {title}', '']
-        seed_col = name == 'table2' and study is not None
+        seed_col = study is not None and (name == 'table2' or bool(study.table3))
         head = '| model | yfix [m] | S | ' + (f'S over {len(study.seeds)} seeds | '
                                               if seed_col else '') + \
             'CEL | f [Hz] | P | stable | converges |'
@@ -64,14 +64,24 @@ def _tables(rep, paper, study) -> list[str]:
                 f'{sum(a.converges_from["converged"])}/{len(a.converges_from["converged"])}'
             cells = [f'M[{k}]', f'{_f(a.yfix)} / {_f(p.get("yfix"), "g")}',
                      f'{_f(a.S, "+.2f")} / {_f(p.get("S"), "g")}']
-            if seed_col:
+            if seed_col and name == 'table2':
                 r = rng.get(f'M[{k}]', {})
                 cells.append(f'{_f(r.get("S_min"), "+.2f")} ... {_f(r.get("S_max"), "+.2f")}')
+            elif seed_col:
+                t3 = study.table3[f'M[{k}]']
+                S = [x for x in t3['S'] if x is not None]
+                cells.append((f'{min(S):+.2f} ... {max(S):+.2f}' if S else '-') +
+                             f' ({sum(t3["stable"])}/{len(t3["stable"])} stable in range)')
             cells += [f'{_f(a.CEL, ".3f")} / {_f(p.get("CEL"), "g")}',
                       f'{_f(a.f, ".2f")} / {_f(p.get("f"), "g")}',
                       f'{_f(a.P)} / {_f(p.get("P"), "g")}',
                       f'{"yes" if a.stable else "no"} / {"yes" if pub_stable else "no"}', conv]
             out.append('| ' + ' | '.join(cells) + ' |')
+        out.append('')
+    if study is not None and study.table3:
+        out.append('The seed columns: Table 2 over the seed study\'s GA runs; Table 3 from the mean '
+                   'of each seed\'s six Fv-linear/Hill patterns (a fixed point counts as stable '
+                   'in range under the readings\' criterion below).')
         out.append('')
     out.append('Each cell: ours / paper. S is the committed pattern\'s slope at its primary fixed '
                'point (the one its release height leads to), "stable" means \\|S\\| < 1 there '

@@ -42,6 +42,10 @@ class SeedStudy:
     stable: dict[str, list[bool]] = field(default_factory=dict)
     # f [Hz] of each run's best individual after CHECKPOINTS generations (GA runs only)
     f_at: dict[str, dict[int, list[float]]] = field(default_factory=dict)
+    # the patterns themselves (not written to JSON), and Table 3 per seed: the mean of that
+    # seed's six Fv-linear/Hill patterns on all nine models (see table3_per_seed)
+    patterns: dict[str, list] = field(default_factory=dict, repr=False)
+    table3: dict[str, dict[str, list]] = field(default_factory=dict)
 
     def to_json(self) -> dict:
         """The ``seed_study`` block: {"M[fl,fv]": {"S": [...], "yfix": [...], "P": [...]}}."""
@@ -50,6 +54,7 @@ class SeedStudy:
 
     def detail(self) -> dict:
         return json_safe({'seeds': self.seeds, 'f': self.f, 'stable': self.stable,
+                          'table3': self.table3,
                           'f_after_generations': {k: {str(g): v for g, v in d.items()}
                                                   for k, d in self.f_at.items()},
                           'ordering': ordering(self), 'ranges': ranges(self),
@@ -70,6 +75,7 @@ def run_seed_study(seeds: int | list[int], params: Params | None = None,
         for s in seed_list:
             pat, runs = optimize_pattern_runs(fl, fv, seed=s, repetitions=1, params=params,
                                               progress=False)
+            study.patterns.setdefault(k, []).append(pat)
             a = analyze_pattern(fl, fv, pat.genes, pat.release_height, params,
                                 grid_step=pat.grid_step)
             study.S[k].append(a.S)
@@ -85,7 +91,30 @@ def run_seed_study(seeds: int | list[int], params: Params | None = None,
                 bar.set_postfix_str(f'{k} seed {s}')
     if bar is not None:
         bar.close()
+    if all(model_key(fl, fv) in study.patterns for fl, fv in SIX):
+        study.table3 = table3_per_seed(study, params)
     return study
+
+
+def table3_per_seed(study: SeedStudy, params: Params | None = None) -> dict:
+    """Table 3 for each seed: the mean of that seed's six patterns on the nine models; per model
+    the lists S, yfix and stable (the readings' criterion: |S| < 1 inside 1.01 ... 1.20 m,
+    reached by the map)."""
+    from hop_ros.model.ga import mean_pattern
+    from hop_ros.readings import verdict
+
+    out = {model_key(fl, fv): {'S': [], 'yfix': [], 'stable': []} for fl, fv in MODELS}
+    for i in range(len(study.seeds)):
+        mean = mean_pattern([study.patterns[model_key(fl, fv)][i] for fl, fv in SIX])
+        for fl, fv in MODELS:
+            a = analyze_pattern(fl, fv, mean.genes, mean.release_height, params,
+                                grid_step=mean.grid_step)
+            v = verdict(a)
+            cell = out[model_key(fl, fv)]
+            cell['S'].append(v['S'])
+            cell['yfix'].append(v['yfix'])
+            cell['stable'].append(v['stable'])
+    return out
 
 
 def _bar(total: int, enabled: bool | None):
@@ -166,6 +195,13 @@ def format_seed_study(study: SeedStudy, committed_S: dict[str, float] | None = N
         lines.append(f'{k:<22}{committed:>12}{_range(r["S_min"], r["S_max"], "+.3f"):>20}'
                      f'{r["S_median"]:>+9.3f}{_range(r["yfix_min"], r["yfix_max"], ".4f"):>20}'
                      f'{_range(r["P_min"], r["P_max"], ".4f"):>20}{r["stable"]:>8}')
+    if study.table3:
+        lines.append('Table 3 per seed (mean of that seed\'s six patterns): S range, stable in '
+                     '1.01-1.20 m')
+        for k, v in study.table3.items():
+            S = [x for x in v['S'] if x is not None]
+            rng_S = _range(min(S), max(S), '+.3f') if S else '-'
+            lines.append(f'  {k:<22}{rng_S:>20}{sum(v["stable"]):>6}/{len(v["stable"])}')
     lines.append('Ordering, |S| of Hill Fv < linear Fv (one-sided Mann-Whitney U on |S|):')
     for fl, o in ordering(study).items():
         lines.append(f'  Fl {fl:<9} U = {o["U"]:.0f}, p = {o["p_value"]:.2g}, '

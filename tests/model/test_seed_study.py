@@ -8,7 +8,9 @@ import pytest
 from hop_ros.model.activation import load_pattern
 from hop_ros.model.analysis import analyze_pattern
 from hop_ros.paths import pattern_path
-from hop_ros.seed_study import SeedStudy, ordering, ranges, run_seed_study
+from hop_ros.readings import SIX, model_key
+from hop_ros.reproduce import reproduce
+from hop_ros.seed_study import SeedStudy, ordering, ranges, run_seed_study, table3_per_seed
 
 
 def test_the_committed_pattern_is_one_of_the_seeds():
@@ -60,3 +62,13 @@ def test_ranges_skip_failed_seeds():
     s = synthetic([-0.2, math.nan, -0.3], [-0.5, -0.6, -0.7])
     r = ranges(s)['M[hill,hill]']
     assert (r['S_min'], r['S_max']) == (-0.3, -0.2)
+
+
+def test_table3_per_seed_is_table3_of_that_seeds_patterns():
+    # One "seed" whose six patterns are the committed ones: its Table 3 is the hold reading.
+    study = SeedStudy(seeds=[0])
+    study.patterns = {model_key(fl, fv): [load_pattern(pattern_path(fl, fv))] for fl, fv in SIX}
+    per = table3_per_seed(study)
+    hold = reproduce().readings['hold'].cells()
+    for k, cell in hold.items():
+        assert per[k] == {'S': [cell['S']], 'yfix': [cell['yfix']], 'stable': [cell['stable']]}
