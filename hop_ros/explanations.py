@@ -115,13 +115,27 @@ def performance_and_f(rep, paper, study=None) -> dict:
         below = sum(1 for v in six for g in (5, 10, 20) for f in v[g] if f < 1.99)
         total = sum(len(v[g]) for v in six for g in (5, 10, 20))
         numbers['early_f_below_1.99'] = f'{below}/{total}'
+        # Could an early stop explain each published f? Is it inside that model's early range?
+        inside = {}
+        for k, d in conv.items():
+            lo = min(d[g][0] for g in ('5', '10', '20'))
+            hi = max(d[g][1] for g in ('5', '10', '20'))
+            inside[k] = {'paper_f': numbers['six'][k]['paper_f'], 'early_min': lo,
+                         'early_max': hi,
+                         'inside': bool(lo <= numbers['six'][k]['paper_f'] <= hi)}
+        numbers['paper_f_inside_early_range'] = inside
+        n_in = sum(v['inside'] for v in inside.values())
         text += (f' A GA stopped after 5 / 10 / 20 generations ({len(study.seeds)} seeds, six '
                  f'models) returns f = {early["5"][0]:.2f} ... {early["5"][1]:.2f} / '
                  f'{early["10"][0]:.2f} ... {early["10"][1]:.2f} / {early["20"][0]:.2f} ... '
-                 f'{early["20"][1]:.2f} Hz ({below} of {total} below 1.99 Hz): it approaches '
-                 f'the kink from above, not from the published side. Neither an early stop nor '
-                 f'the hop fitness reproduces the published f; the cause is open.')
-        holds = above
+                 f'{early["20"][1]:.2f} Hz, {below} of {total} below 1.99 Hz: it approaches the '
+                 f'kink mostly from above. The published f lies inside that model\'s early-stop '
+                 f'range for {n_in} of 6 models ('
+                 + ', '.join(f'{k} {v["paper_f"]:g} Hz vs {v["early_min"]:.2f} ... '
+                             f'{v["early_max"]:.2f}' for k, v in inside.items())
+                 + '). Neither an early stop nor the hop fitness reproduces the published f; '
+                   'the cause is open.')
+        holds = above and n_in <= 1
     return _check(
         'claim2_performance', 'P above the published P in all six Fv-linear/Hill rows, every '
         'optimum at the T = 0.5 s kink (f = 2.00 Hz). Corrected: the published 1.86 ... 1.99 Hz '
