@@ -145,7 +145,19 @@ def _check_block(c) -> list[str]:
             f'{c["finding"]}', '', f'Command: `{c["command"]}`', '']
 
 
-def _seeds(study, figs, page) -> list[str]:
+def _step_spread(triggers) -> float | None:
+    """Largest change of S (or of a clock multiplier) between finite-difference steps 1e-4, 1e-5
+    and 1e-6 over the trigger study, or None without it."""
+    if triggers is None:
+        return None
+    spreads = [v[t].get('multiplier_step_spread') for part in triggers.values()
+               for v in part.values() for t in ('apex', 'touchdown')]
+    spreads += [v['clock'].get('step_spread') for part in triggers.values() for v in part.values()]
+    spreads = [x for x in spreads if x is not None]
+    return max(spreads) if spreads else None
+
+
+def _seeds(study, figs, page, triggers=None) -> list[str]:
     from hop_ros.seed_study import CHECKPOINTS, ga_convergence, ordering, ranges
     r, o = ranges(study), ordering(study)
     out = ['## S with its uncertainty: the seed study', '',
@@ -153,8 +165,10 @@ def _seeds(study, figs, page) -> list[str]:
            f'{study.seeds[-1]}, one run each, the committed pipeline: full-activation candidate, '
            f'unconstrained genes held), each analysed like Table 2 '
            f'(`hop-ros reproduce --seeds {len(study.seeds)} --json FILE` writes `seed_study`). '
-           'Numerically S is good to about 1e-4 (step study of the central difference); the '
-           'spread below is the GA\'s.', '',
+           + (f'Numerically S is good to {_step_spread(triggers):.0e} (the largest change of a '
+              'slope or multiplier between difference steps 1e-4, 1e-5 and 1e-6 in the trigger '
+              'study below); the spread here is the GA\'s.' if _step_spread(triggers) is not None
+              else 'The spread here is the GA\'s.'), '',
            '| model | S range | S median | yfix range [m] | P range | f range [Hz] | stable |',
            '|---|---|---|---|---|---|---|']
     for k, v in r.items():
@@ -280,7 +294,7 @@ def write_results(path: str | Path, rep, studies, figures: dict, command: str,
                 'claim3_seeds', 'claim3_genes', 'ground_clamp', 'second_fixed_point'):
         out += _check_block(checks[cid])
     if studies.seed_study is not None:
-        out += _seeds(studies.seed_study, figures, page)
+        out += _seeds(studies.seed_study, figures, page, studies.triggers)
     if studies.triggers is not None:
         out += _triggers(studies.triggers, studies.checks, figures, page)
     if studies.sweeps is not None:
