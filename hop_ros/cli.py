@@ -147,8 +147,9 @@ def _analyze_clock(args, pat, fl, fv, timing, params) -> int:
               f'J00 - J01/(g t_td) = {c.checks["S_touchdown_from_J"]:+.4f} (the touch-down '
               f'trigger\'s S)')
     conv = c.converges_from
-    print(f'  stable: {"yes" if c.stable else "no"}; converges from '
-          f'{sum(conv["converged"])}/{len(conv["converged"])} release heights at phase 0')
+    verdict = c.multipliers.verdict if c.multipliers is not None else 'no fixed point'
+    print(f'  {verdict}; converges from {sum(conv["converged"])}/{len(conv["converged"])} '
+          f'release heights at phase 0')
     if args.json:
         _write_or_print(d, args.json)
     return 0
