@@ -1,25 +1,16 @@
-"""activation_pattern: replays an activation pattern, restarted at every apex, on the sim clock.
+"""activation_pattern: replays an activation pattern on the simulation clock, a step ahead.
 
-A(t) = :func:`hop_ros.model.activation.activation_at` (genes, grid_step, t - t_apex), t the
-simulation time of a step (from the ``hopper/state`` stamps, never the wall clock) and t_apex the
-exact time of the latest apex or release. Each step's value is published, stamped with the
-simulation time of the step it is meant for, on ``muscle/activation_stamped`` (JointState,
-position [A]) -- what the actuator's ``activation_source`` pairs with the state of that step -- and
-on ``muscle/activation`` (std_msgs/Float64) whenever it changes (a level signal).
+A(t) is the pattern at its pattern time s(t) (:class:`hop_ros.model.trigger.PatternClock`): the
+``trigger`` restarts it at every apex (the paper), sets it at every touch-down, or runs it as a
+free clock with the nominal period; a release restarts it for every trigger. t is the simulation
+time of a step, from the ``hopper/state`` stamps, never the wall clock.
 
-Staying off the lockstep critical path: the value for step k+1 is published as soon as
-``hopper/state`` k arrives, i.e. a whole simulator -> actuator -> simulator round trip before the
-actuator needs it. An apex inside step k moves t_apex for step k+1 before the simulator has
-announced it, so the node runs the simulator's own closed-form step,
-:func:`hop_ros.model.hopper.hold_step`, from state k: in flight the motion up to the apex does
-not depend on the force, so this gives the simulator's apex time bit for bit (physics parameters
-from ``params_file``, as the simulator's). The simulator's ``hopper/apex_event`` confirms each
-apex; an unpredicted one (mismatched parameters, or an apex after a take-off within one step,
-i.e. a hop below g*Ts^2/2) is adopted with a warning. Ts is inferred from the state stamps.
-
-Fallbacks: a state whose step has no value yet (the first two steps, this node joining late)
-gets one at once; a ``release`` event (reset) re-publishes the value for its step. Both concern
-flight steps, where the activation has no physical effect (no ground force in flight).
+The value for step k+1 goes out on ``muscle/activation_stamped`` as soon as state k arrives (a
+whole round trip before the actuator needs it), and on ``muscle/activation`` when it changes.
+An apex or touch-down inside step k is predicted with the simulator's own closed-form step
+(:func:`hop_ros.model.hopper.hold_step`, bit for bit: in flight the motion does not depend on
+the force); the simulator's ``hopper/apex_event`` confirms apexes and announces releases.
+Timing details and fallbacks: msg_docs/muscle_activation_stamped.md.
 """
 
 from __future__ import annotations
@@ -34,10 +25,11 @@ from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from hop_ros.model.activation import Pattern, activation_at, load_pattern
+from hop_ros.model.activation import Pattern, load_pattern
 from hop_ros.model.errors import ModelInputError
-from hop_ros.model.hopper import APEX, hold_step, on_ground
+from hop_ros.model.hopper import APEX, TOUCHDOWN, hold_step, on_ground
 from hop_ros.model.muscle import LAWS
+from hop_ros.model.trigger import TRIGGERS, PatternClock
 from hop_ros.interfaces import (ACTIVATION_JOINT, ACTIVATION_STAMPED_QOS,
                                 ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
                                 APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC, HOPPER_JOINT,
@@ -48,8 +40,10 @@ from hop_ros.nodes.model_params import declare_model_params
 from hop_ros.paths import pattern_path
 
 KEEP = 16           # published values remembered (steps)
-KEEP_EVENTS = 8     # apex/release times remembered
-MATCH_NS = 2        # an announced apex within this of a predicted one is the same apex [ns]
+KEEP_EVENTS = 8     # events remembered (to re-time a pattern set at runtime)
+TOUCHDOWN_EVENT = 'touchdown'
+# Events a flight step's look-ahead finds (hold_step's codes), by the clock's names.
+PREDICTED = {APEX: APEX_EVENT, TOUCHDOWN: TOUCHDOWN_EVENT}
 
 
 class ActivationPatternNode(Node):
@@ -65,14 +59,20 @@ class ActivationPatternNode(Node):
         path = declare_string(self, 'pattern_file', '',
                               'Pattern YAML to replay; empty = the committed GA-optimal pattern '
                               'config/patterns/<fl_model>_<fv_model>.yaml.')
-        # The simulator's physics, for the apex prediction (the same params_file and values).
-        params = declare_model_params(self, read_only=True)
-        self._p, self._L0 = params.as_array(), params.L0
+        self._trigger = declare_string(
+            self, 'trigger', 'apex',
+            'What restarts the pattern: apex (the paper), touchdown (the stance always sees the '
+            'same stretch), or clock (a free clock with the nominal cycle period).',
+            choices=TRIGGERS, read_only=True)
+        # The simulator's physics, for the event prediction (the same params_file and values).
+        self._params = declare_model_params(self, read_only=True)
+        self._p, self._L0 = self._params.as_array(), self._params.L0
         try:
             self._pattern = self._load(path, self._fl, self._fv)
+            self._pattern_clock = PatternClock.for_pattern(self._pattern, self._trigger,
+                                                   params=self._params)
         except ModelInputError as exc:
             raise StartupError(str(exc)) from None
-        self._genes = self._pattern.genes
         # A pattern validated by _validate_parameters, taken by _apply_parameters.
         self._candidate: Pattern | None = None
         self._ev = np.empty((4, 4))
@@ -82,8 +82,8 @@ class ActivationPatternNode(Node):
         self._last_state_ns: int | None = None
         self._published: OrderedDict[int, float] = OrderedDict()
         self._last_plain: float | None = None
-        # (first step stamp it applies to [ns], exact time [s], announced-by-simulator flag)
-        self._events: list[list] = []
+        # The events the clock was given (kind, time, applies from), to re-time a new pattern.
+        self._events: list[tuple[str, float, float]] = []
         self._warned_unpredicted = False
 
         self._stamped_msg = JointState(name=[ACTIVATION_JOINT], position=[0.0])
@@ -128,7 +128,10 @@ class ActivationPatternNode(Node):
         candidate = self._candidate
         if candidate is not None:
             self._pattern, self._candidate = candidate, None
-            self._genes = self._pattern.genes
+            self._pattern_clock = PatternClock.for_pattern(candidate, self._trigger,
+                                                           params=self._params)
+            for event in self._events:
+                self._pattern_clock.event(*event)
             self.get_logger().info(f'now replaying {self._describe()}')
 
     # -- the simulation clock ---------------------------------------------------------------
@@ -139,18 +142,10 @@ class ActivationPatternNode(Node):
             return (ns // self._ts_ns) * (self._ts_ns / 1e9)
         return ns / 1e9
 
-    def _t_apex(self, ns: int) -> float:
-        """Time of the latest apex/release that governs the step stamped ns (0 = release)."""
-        best = None
-        for first, t, _ in self._events:
-            if first <= ns and (best is None or first >= best[0]):
-                best = (first, t)
-        return best[1] if best is not None else 0.0
-
-    def _add_event(self, first: int, t: float, announced: bool) -> None:
-        self._events.append([first, t, announced])
-        self._events.sort(key=lambda e: e[0])
-        del self._events[:-KEEP_EVENTS]
+    def _event(self, kind: str, t: float, applies_from: float) -> bool:
+        """Give the clock an event; True if it moved the pattern (a new, relevant event)."""
+        self._events = (self._events + [(kind, t, applies_from)])[-KEEP_EVENTS:]
+        return self._pattern_clock.event(kind, t, applies_from)
 
     # -- callbacks --------------------------------------------------------------------------
 
@@ -173,40 +168,40 @@ class ActivationPatternNode(Node):
             return
         ns = stamp_ns(msg.header.stamp)
         if msg.name[0] == RELEASE_EVENT:
-            self._add_event(ns, self._time(ns), True)
+            t = self._time(ns)
+            self._event(RELEASE_EVENT, t, t)
             if ns in self._published:
                 self._publish(ns)   # the pre-reset value went out already: correct it
         elif msg.name[0] == APEX_EVENT:
-            for event in self._events:
-                if abs(round(event[1] * 1e9) - ns) <= MATCH_NS:
-                    event[2] = True
-                    return
-            if not self._warned_unpredicted:
+            ts = self._ts_ns or 1
+            # Predicted from the state already (counted once) unless this is news.
+            if self._event(APEX_EVENT, ns / 1e9, self._time((ns // ts + 1) * ts)) \
+                    and not self._warned_unpredicted:
                 self._warned_unpredicted = True
                 self.get_logger().warning(
                     f'apex at t = {ns / 1e9:.9f} s was not predicted from state and force: is '
                     f'params_file the same as the simulator\'s? Adopting the announced apex '
                     f'(ns resolution)')
-            ts = self._ts_ns or 1
-            self._add_event((ns // ts + 1) * ts, ns / 1e9, True)
 
     def _look_ahead(self, ns: int, y: float, v: float) -> None:
         """From state k, publish the activation for step k+1 (before the simulator needs it)."""
         nxt = ns + self._ts_ns
         if not on_ground(y, v, self._L0):
-            # In flight the step up to its apex does not depend on the force: hold_step with
-            # any force yields the simulator's apex time bit for bit. (An apex after a take-off
-            # inside the same step would need a hop under g*Ts^2/2 high; the announced event
-            # covers it.)
+            # In flight the step up to its apex or touch-down does not depend on the force:
+            # hold_step with any force yields the simulator's event times bit for bit. (An apex
+            # after a take-off inside the same step would need a hop under g*Ts^2/2 high; the
+            # announced event covers it.)
             _, _, n = hold_step(y, v, 0.0, self._ts_ns / 1e9, self._p, self._ev)
             for j in range(n):
-                if self._ev[j, 0] == APEX:
-                    self._add_event(nxt, self._time(ns) + float(self._ev[j, 1]), False)
+                kind = PREDICTED.get(int(self._ev[j, 0]))
+                if kind is not None:
+                    self._event(kind, self._time(ns) + float(self._ev[j, 1]), self._time(nxt))
+                if kind == TOUCHDOWN_EVENT:
+                    break   # what follows in the step is stance, which the force decides
         self._publish(nxt)
 
     def _value(self, ns: int) -> float:
-        t = self._time(ns)
-        return float(activation_at(self._genes, self._pattern.grid_step, t - self._t_apex(ns)))
+        return self._pattern_clock.activation(self._time(ns))
 
     def _publish(self, ns: int) -> None:
         a = self._value(ns)

@@ -11,6 +11,7 @@ from typing import Any
 from hop_ros.interfaces import COMPRESSIONS, EXECUTORS, LOOP_NODES, MAX_RUN_HOPS, MODES
 from hop_ros.model.activation import RELEASE_RANGE
 from hop_ros.model.muscle import LAWS
+from hop_ros.model.trigger import TRIGGERS
 
 DESCRIPTION = ('Run the hopping loop -- simulator, actuator, activation_pattern and analysis, '
                "each its own process as `ros2 run` would start it (or all in one with "
@@ -91,6 +92,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         default=0.001, help='simulator control period Ts [s] (0.001 = 1 kHz)')
     parser.add_argument('--mode', choices=MODES, default='lockstep',
                         help='simulator stepping (lockstep)')
+    parser.add_argument('--trigger', choices=TRIGGERS, default='apex',
+                        help='what restarts the activation pattern (apex, as in the paper)')
+    parser.add_argument('--visualize', action='store_true',
+                        help='also run the visualizer (hopper/markers, /joint_states)')
+    parser.add_argument('--foxglove', type=_ranged(int, 1, 65535), metavar='PORT',
+                        help='also serve the run to Foxglove on ws://localhost:PORT (the bridge '
+                        'node, and the visualizer)')
     parser.add_argument('--record', type=Path, metavar='DIR',
                         help='the analysis node records hopper/apex and hopper/apex_event into '
                         'this bag directory')

@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hop_ros.interfaces import (ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, LOOP_NODES, MAX_RUN_HOPS,
-                                SIMULATOR)
+from hop_ros.interfaces import (ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, BRIDGE, LOOP_NODES,
+                                MAX_RUN_HOPS, SIMULATOR, VISUALIZER)
 
 PROBE_TIMEOUT = 20.0   # [s] the simulator's start_timeout: no actuator answer -> a clear error
 
@@ -38,6 +38,7 @@ class SuiteConfig:
     fit_halfwidth: float
     control_period: float
     mode: str
+    trigger: str
     composed: bool
     executor: str
     timeout: float
@@ -48,6 +49,8 @@ class SuiteConfig:
     log_dir: Path | None
     quiet: bool
     node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # Viewer nodes beside the loop (visualizer, bridge): their parameters, each its own process.
+    extra_params: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 def make_config(args) -> SuiteConfig:
@@ -76,8 +79,9 @@ def make_config(args) -> SuiteConfig:
     release = args.release_height if args.release_height is not None else pattern.release_height
     halfwidth = 2.0 * args.perturb_size if args.fit_halfwidth is None else args.fit_halfwidth
     params = node_parameters(args, pattern_file.resolve(), float(release), halfwidth)
+    extras = extra_parameters(args)
     from hop_ros.suite.preflight import check_nodes
-    check_nodes(params, args.namespace)
+    check_nodes({**params, **extras}, args.namespace)
     # `-p simulator.release_height=...` wins over --release-height (the offline reference too);
     # the preflight has checked it is a number above L0.
     release = float(params[SIMULATOR]['release_height'])
@@ -88,11 +92,12 @@ def make_config(args) -> SuiteConfig:
         perturb_size=args.perturb_size, min_pairs=int(params[ANALYSIS]['min_pairs']),
         fit_halfwidth=float(params[ANALYSIS]['fit_halfwidth']),
         control_period=float(params[SIMULATOR]['control_period']),
-        mode=str(params[SIMULATOR]['mode']), composed=args.composed, executor=args.executor,
+        mode=str(params[SIMULATOR]['mode']), trigger=str(params[ACTIVATION_PATTERN]['trigger']),
+        composed=args.composed, executor=args.executor,
         timeout=timeout, domain_id=args.domain_id, namespace=args.namespace,
         record=args.record.resolve() if args.record else None,
         summary_json=args.summary_json, log_dir=args.log_dir, quiet=args.quiet,
-        node_params=params)
+        node_params=params, extra_params=extras)
 
 
 def node_parameters(args, pattern_file: Path, release: float,
@@ -112,7 +117,7 @@ def node_parameters(args, pattern_file: Path, release: float,
                    'activation_source': 'auto' if realtime else 'stamped',
                    'activation_timeout': 0.0 if realtime else 2.0},
         ACTIVATION_PATTERN: {'pattern_file': str(pattern_file), 'fl_model': args.fl,
-                             'fv_model': args.fv},
+                             'fv_model': args.fv, 'trigger': args.trigger},
         ANALYSIS: {'output': str(args.record.resolve()) if args.record else '',
                    'compression': args.compression, 'min_pairs': int(args.min_pairs),
                    'fit_halfwidth': float(halfwidth)},
@@ -121,6 +126,29 @@ def node_parameters(args, pattern_file: Path, release: float,
         params[node][name] = value
     assert set(params) == set(LOOP_NODES)
     return params
+
+
+def extra_parameters(args) -> dict[str, dict[str, Any]]:
+    """The viewer nodes the run starts beside the loop, with their parameters."""
+    extras: dict[str, dict[str, Any]] = {}
+    if args.visualize or args.foxglove:
+        extras[VISUALIZER] = {'rate': 30.0}
+    if args.foxglove:
+        _check_port(args.foxglove)
+        extras[BRIDGE] = {'port': int(args.foxglove), 'host': '127.0.0.1'}
+    return extras
+
+
+def _check_port(port: int) -> None:
+    """The bridge's port must be free now, not found taken after the run started."""
+    import socket
+
+    with socket.socket() as sock:
+        try:
+            sock.bind(('127.0.0.1', port))
+        except OSError as exc:
+            raise UsageError(f'--foxglove {port}: cannot serve on 127.0.0.1:{port} '
+                             f'({exc.strerror or exc}); choose another port') from None
 
 
 def _check_output_file(option: str, path: Path | None) -> None:

@@ -12,7 +12,7 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from hop_ros.interfaces import ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, SIMULATOR
+from hop_ros.interfaces import ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, SIMULATOR, VISUALIZER
 from hop_ros.suite.config import UsageError
 
 # Parameters whose value would do something when a node is built (open a file).
@@ -26,6 +26,13 @@ def node_classes() -> dict[str, type]:
     from hop_ros.nodes.simulator import SimulatorNode
     return {SIMULATOR: SimulatorNode, ACTUATOR: ActuatorNode,
             ACTIVATION_PATTERN: ActivationPatternNode, ANALYSIS: AnalysisNode}
+
+
+def viewer_classes() -> dict[str, type]:
+    """The viewers that can be built unseen (not the bridge: it would open its server; the suite
+    checks its port instead)."""
+    from hop_ros.nodes.visualizer import VisualizerNode
+    return {VISUALIZER: VisualizerNode}
 
 
 def check_nodes(node_params: Mapping[str, Mapping[str, Any]], namespace: str = '') -> None:
@@ -48,11 +55,13 @@ def check_nodes(node_params: Mapping[str, Mapping[str, Any]], namespace: str = '
         else:
             os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = saved
     # Their ready lines would read as if the run had started.
-    for name in node_classes():
+    classes = {**node_classes(), **{name: cls for name, cls in viewer_classes().items()
+                                    if name in node_params}}
+    for name in classes:
         rclpy.logging.set_logger_level(_logger_name(name, namespace),
                                        rclpy.logging.LoggingSeverity.ERROR)
     try:
-        for name, cls in node_classes().items():
+        for name, cls in classes.items():
             values = {**node_params.get(name, {}), **SIDE_EFFECTS.get(name, {})}
             try:
                 overrides = [Parameter(k, value=v) for k, v in values.items()]

@@ -18,10 +18,12 @@ from pathlib import Path
 from typing import Any
 
 from hop_ros import rosenv
-from hop_ros.interfaces import ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, SIMULATOR
+from hop_ros.interfaces import (ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, BRIDGE, SIMULATOR,
+                                VISUALIZER)
 
-# The simulator stops stepping first; the analysis node, which closes its bag, stops last.
-STOP_ORDER = (SIMULATOR, ACTIVATION_PATTERN, ACTUATOR, ANALYSIS)
+# The simulator stops stepping first; the analysis node, which closes its bag, and the viewers,
+# which show the end, are signalled last.
+STOP_ORDER = (SIMULATOR, ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, VISUALIZER, BRIDGE)
 COMPOSED = 'composed'
 
 

@@ -89,7 +89,8 @@ class SuiteRun:
     def run(self, cfg: SuiteConfig) -> tuple[int, dict[str, Any]]:
         self.cfg = cfg
         self.deadline = self.t_start + cfg.timeout
-        self.use_ros2 = ros2_run_available() and not cfg.composed
+        self.ros2 = ros2_run_available()
+        self.use_ros2 = self.ros2 and not cfg.composed
         launcher = COMPOSED if cfg.composed else 'ros2 run' if self.use_ros2 else 'python -m'
         self.summary = summary = base_summary(cfg, self.domain, launcher)
         self.children = Children(self.env, cfg.log_dir)
@@ -134,6 +135,9 @@ class SuiteRun:
         return self._domain_taken(other) if other else (EXIT_OK, 'started')
     def _start_nodes(self, workdir: Path) -> None:
         cfg = self.cfg
+        # Viewers always run as processes of their own: their load stays off a composed loop.
+        for name, params in cfg.extra_params.items():
+            self._start(name, workdir, params, self.ros2)
         if cfg.composed:
             spec = workdir / 'composed.json'
             spec.write_text(json.dumps({'params': cfg.node_params, 'executor': cfg.executor,
@@ -144,10 +148,13 @@ class SuiteRun:
         # All at once: the simulator's start gate waits for the actuator and the pattern node,
         # and every event is durable, so no order is needed.
         for name in LOOP_NODES:
-            params_file = write_params_file(workdir / f'{name}.yaml', cfg.node_params[name])
-            self.children.start(name, node_command(name, params_file, self.use_ros2,
-                                                   cfg.executor, cfg.namespace),
-                                may_finish=name == SIMULATOR)
+            self._start(name, workdir, cfg.node_params[name], self.use_ros2)
+
+    def _start(self, name: str, workdir: Path, params: dict, use_ros2: bool) -> None:
+        params_file = write_params_file(workdir / f'{name}.yaml', params)
+        self.children.start(name, node_command(name, params_file, use_ros2, self.cfg.executor,
+                                               self.cfg.namespace),
+                            may_finish=name == SIMULATOR)
 
     def _wait(self) -> tuple[int, str]:
         cfg, observer, executor = self.cfg, self.observer, self.executor

@@ -23,7 +23,8 @@ def base_summary(cfg: SuiteConfig, domain_id: int, launcher: str) -> dict[str, A
         'model': {'fl': cfg.fl, 'fv': cfg.fv}, 'pattern_file': str(cfg.pattern_file),
         'hops_requested': cfg.hops, 'mode': cfg.mode, 'composed': cfg.composed,
         'executor': cfg.executor, 'launcher': launcher, 'domain_id': domain_id,
-        'namespace': cfg.namespace or '/', 'parameters': cfg.node_params,
+        'namespace': cfg.namespace or '/', 'trigger': cfg.trigger,
+        'parameters': {**cfg.node_params, **cfg.extra_params},
         'perturbation': {'every': cfg.perturb_every, 'size': cfg.perturb_size},
         'bag': str(cfg.record) if cfg.record else None,
     }
@@ -58,15 +59,22 @@ def fill_results(summary: dict[str, Any], obs: RunObserver, control_period: floa
 
 def offline_reference(cfg: SuiteConfig) -> dict[str, Any]:
     """The fixed point nearest the release height and its S, as the core computes them offline,
-    for the sampled-control model (the live loop's physics) and the continuous one."""
+    for the sampled-control model (the live loop's physics) and the continuous one, with the
+    run's trigger timed as the pattern node times it (PatternClock.for_pattern). The clock
+    trigger's map is 2-D (hop-ros analyze --trigger clock): no S to compare a live fit with."""
     from hop_ros.model.activation import load_pattern
     from hop_ros.model.analysis import nearest_fixed_point
+    from hop_ros.model.trigger import nominal_timing
 
     pattern = load_pattern(cfg.pattern_file)
     out: dict[str, Any] = {}
+    if cfg.trigger == 'clock':
+        return out
+    timing = nominal_timing(cfg.fl, cfg.fv, pattern.genes, pattern.release_height, cfg.trigger,
+                            grid_step=pattern.grid_step)
     for name, ts in (('sampled', cfg.control_period), ('continuous', None)):
         fp = nearest_fixed_point(cfg.fl, cfg.fv, pattern.genes, cfg.release_height,
-                                 grid_step=pattern.grid_step, control_period=ts)
+                                 grid_step=pattern.grid_step, control_period=ts, timing=timing)
         out[name] = {'fixed_point': fp.y if fp else None, 'S': fp.S if fp else None}
     out['sampled']['control_period'] = cfg.control_period
     return out

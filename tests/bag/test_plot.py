@@ -17,7 +17,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from hop_ros import cli  # noqa: E402
-from hop_ros.bag.metadata import default_qos_dict  # noqa: E402
+from hop_ros.bag.metadata import qos_dict  # noqa: E402
+from hop_ros.interfaces import EVENT_QOS, STATE_QOS  # noqa: E402
 from hop_ros.bag.writer import BagWriter  # noqa: E402
 from hop_ros.plot import default_output, fit, read_run  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -62,13 +63,13 @@ def write_run_bag(path, *, states: bool = True, estimate: bool = True):
     events, _ = expected_run()
     with BagWriter(path) as writer:
         writer.add_topic('/hopper/apex_event', 'sensor_msgs/msg/JointState',
-                         [default_qos_dict(transient_local=True, depth=10000)])
+                         [qos_dict(EVENT_QOS)])
         for kind, height, ns in events:
             writer.write('/hopper/apex_event', serialize_message(_event(kind, height, ns)),
                          T0 + ns)
         if states:
-            writer.add_topic('/hopper/state', 'sensor_msgs/msg/JointState', [default_qos_dict()])
-            writer.add_topic('/muscle/force', 'sensor_msgs/msg/JointState', [default_qos_dict()])
+            writer.add_topic('/hopper/state', 'sensor_msgs/msg/JointState', [qos_dict(STATE_QOS)])
+            writer.add_topic('/muscle/force', 'sensor_msgs/msg/JointState', [qos_dict(STATE_QOS)])
             for k in range(0, events[-1][2] // 1_000_000, 5):
                 ns = k * 1_000_000
                 y = 1.0 + 0.05 * math.cos(k / 100)
@@ -79,7 +80,7 @@ def write_run_bag(path, *, states: bool = True, estimate: bool = True):
                 writer.write('/muscle/force', serialize_message(force), T0 + ns)
         if estimate:
             writer.add_topic('/analysis/return_map', 'std_msgs/msg/Float64MultiArray',
-                             [default_qos_dict(transient_local=True, depth=10000)])
+                             [qos_dict(EVENT_QOS)])
             writer.write('/analysis/return_map', serialize_message(Float64MultiArray(
                 data=[18.0, S, YFIX, 0.0, 1.0, 0.01])), T0 + events[-1][2])
     return path
@@ -161,7 +162,7 @@ def test_damaged_bag_is_one_line_and_exit_2(tmp_path, capsys):
 
 def test_bag_without_run_topics_is_one_line_and_exit_2(tmp_path, capsys):
     with BagWriter(tmp_path / 'clock') as writer:
-        writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock', [default_qos_dict()])
+        writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock', [qos_dict(STATE_QOS)])
         writer.write('/clock', serialize_message(Clock()), T0)
     err = _one_line_error(capsys, ['plot', str(tmp_path / 'clock')])
     assert 'nothing to plot' in err and '/clock' in err

@@ -105,7 +105,7 @@ def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, spawn, obse
         assert abs(used - activation_at(genes, 0.025, t - t_apex)) < 1e-6, (t, used)
     assert 'no muscle/activation_stamped' not in spawn.output(act)
 
-    # Against the continuous model the first hop is higher by the sampling effect (MODEL.md,
+    # Against the continuous model the first hop is higher by the sampling effect (docs/model.md,
     # "Sampling matters"): +0.66 mm for this ramp at 1 kHz (+0.63 mm for the committed GA
     # pattern from its fixed point), first order in Ts (0.33 mm at 2 kHz, 0.065 mm at 10 kHz).
     continuous = simulate_cycles('hill', 'hill', pattern_file_genes(pattern), 1.1).y1[0]

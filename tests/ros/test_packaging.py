@@ -172,8 +172,9 @@ def test_ament_develop_links_what_ros2_run_and_ament_read(tmp_path):
     for path in ('package.xml', 'LICENSE', 'config/actuator.yaml',
                  'config/patterns/hill_hill.yaml', 'msg_docs/hopper_state.md'):
         assert (share / path).resolve() == ROOT / path, path
-    assert {p.name for p in (share / 'config' / 'patterns').iterdir()} == \
-        {p.name for p in (ROOT / 'config' / 'patterns').glob('*.yaml')}
+    def files(root):
+        return {p.relative_to(root) for p in root.rglob('*.yaml')}
+    assert files(share / 'config' / 'patterns') == files(ROOT / 'config' / 'patterns')
     lib = prefix / 'lib' / 'hop_ros'
     assert sorted(p.name for p in lib.iterdir()) == sorted(console_scripts())
     for name in console_scripts():

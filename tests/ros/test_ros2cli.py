@@ -214,12 +214,13 @@ def write_bag(path) -> None:
     """A bag with a few hopper/apex messages (for the player)."""
     from rclpy.serialization import serialize_message
 
-    from hop_ros.bag.metadata import default_qos_dict
+    from hop_ros.bag.metadata import qos_dict
+    from hop_ros.interfaces import EVENT_QOS
     from hop_ros.bag.writer import BagWriter
 
     t0 = 1_700_000_000_000_000_000
     with BagWriter(path) as writer:
-        writer.add_topic('/' + APEX_TOPIC, 'std_msgs/msg/Float64', [default_qos_dict()])
+        writer.add_topic('/' + APEX_TOPIC, 'std_msgs/msg/Float64', [qos_dict(EVENT_QOS)])
         for i in range(20):
             writer.write('/' + APEX_TOPIC, serialize_message(Float64(data=1.0 + i / 100)),
                          t0 + i * 10_000_000)
