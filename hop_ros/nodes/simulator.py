@@ -206,23 +206,25 @@ class SimulatorNode(Node):
         for sent_step, wall in self._sent:
             if sent_step == step:
                 self.stats.reply(now - wall)
+        if self.phase == PROBING and step == 0:
+            self._start_running(now)
         if self._mode == 'realtime':
             self._answer = (step, force)
-            if self.phase == PROBING and step == 0:
-                self.phase, self._wall0 = RUNNING, now
             return
         if step != self.step:
             return  # an answer to an earlier step (duplicate or stale): already integrated
         if self.stalled:
             self.stalled = False
-            self.get_logger().info(f'lockstep {"started" if self.phase == PROBING else "resumed"}'
-                                   f' at step {self.step}')
-        if self.phase == PROBING:
-            self.phase, self._wall0 = RUNNING, now
+            self.get_logger().info(f'lockstep resumed at step {self.step}')
         self.stats.step(False)
         self._advance(force)
         if self.phase != FINISHED:
             self._publish_state()
+
+    def _start_running(self, now: float) -> None:
+        self.phase, self._wall0, self.stalled = RUNNING, now, False
+        self.get_logger().info(f'{self._mode} started: the probe state was answered on '
+                               f'{self._command_sub.topic_name}')
 
     def _step_of(self, stamp: tuple[int, int]) -> int:
         ns = stamp[0] * 1_000_000_000 + stamp[1]

@@ -29,7 +29,7 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONTAINER_FLAG = '--composed-container'
 # Discovery on loopback takes 0.05-0.25 s here (ROS-NOTES); a runner looks this long for another
 # run in its domain before it starts anything.
-DISCOVERY_WINDOW = 2.0   # [s], from the runner's start (the checks and the offline model overlap)
+DISCOVERY_WINDOW = 1.0   # [s], from the runner's start (the checks and the offline model overlap)
 POLL = 0.05              # [s] slice of the runner's own spinning
 
 

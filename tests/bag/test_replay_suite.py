@@ -1,4 +1,5 @@
-"""A full-speed lockstep suite run, recorded with zero loss, replayed into ``analysis`` alone.
+"""A full-speed lockstep suite run (with its visualizer), recorded with zero loss beside it,
+replayed into ``analysis`` alone.
 
 Needs the other nodes of the project (``hop_ros.suite`` and ``hop_ros.nodes.analysis``);
 skipped with the reason when they are not there.
@@ -22,7 +23,7 @@ MISSING = [m for m in ('hop_ros.suite', 'hop_ros.nodes.analysis')
            if importlib.util.find_spec(m) is None]
 pytestmark = pytest.mark.skipif(bool(MISSING), reason=f'needs {", ".join(MISSING)}')
 SUITE_ARGS = ['--hops', '16', '--perturb-every', '2', '--min-pairs', '2',
-              '--fit-halfwidth', '0.01', '--mode', 'lockstep']
+              '--fit-halfwidth', '0.01', '--mode', 'lockstep', '--visualize']
 
 
 def _stamps(bag, topic):
@@ -73,6 +74,15 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
     assert observed[0][0] == 'release' and observed[0][2] == 0.0
     pairs = [list(m.decode().data) for m in read_bag(bag, topics=['/analysis/pairs'])]
     assert pairs == summary['pairs'] and len(pairs) == summary['hops_requested']
+    # --visualize: what a 3D panel draws is in the bag too (markers in frame ground, the
+    # hopper's prismatic joint through stance and flight).
+    markers = [m.decode() for m in read_bag(bag, topics=['/hopper/markers'])]
+    joints = [m.decode() for m in read_bag(bag, topics=['/joint_states'])]
+    assert markers and joints and 'visualizer' in summary['pids']
+    assert all(m.header.frame_id == 'ground' for a in markers for m in a.markers)
+    assert {tuple(j.name) for j in joints} == {('hopper',)}
+    heights = [j.position[0] for j in joints]
+    assert min(heights) < 1.0 < max(heights)
     live = [list(m.decode().data) for m in read_bag(bag, topics=['/analysis/return_map'])]
     assert live and live[-1][1] == summary['S']
 

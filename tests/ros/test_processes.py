@@ -75,8 +75,8 @@ def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
     if launcher == 'composed':
         args.append('--composed')
     runner = spawn([sys.executable, '-m', 'hop_ros.suite', *args], name='suite', env=env)
-    assert wait_for_text(spawn, runner, '10/5000 apexes analysed', RUN_TIMEOUT), \
-        spawn.output(runner)
+    # Once the loop steps (the simulator's start gate passed, so every node is up).
+    assert wait_for_text(spawn, runner, 'lockstep started', RUN_TIMEOUT), spawn.output(runner)
     assert f', {launcher}' in spawn.output(runner)
     run = descendants(runner.pid)
     # Four nodes (and under `ros2 run` a wrapper each), or the one composed process.

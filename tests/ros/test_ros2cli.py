@@ -282,7 +282,7 @@ def test_actuator_fl_model_set_through_ros2_param(cli, graph):
     probe = StateProbe(node, executor)
     a, y, v = 0.5, 0.95, -0.8
     proc = cli.start('ros2', 'run', 'hop_ros', 'actuator', '--ros-args',
-                     '-p', f'initial_activation:={a}', '-p', 'activation_sync:=false')
+                     '-p', f'initial_activation:={a}', '-p', 'activation_source:=latest')
     assert cli.wait_output(proc, 'actuator ready'), cli.output(proc)
     assert probe.matched(), 'the actuator never matched our state publisher'
     hill = MuscleLaw('hill', 'hill', load_params()).force(a, y, v)

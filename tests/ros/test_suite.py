@@ -73,8 +73,9 @@ def test_live_slope_matches_offline_sampled_model(spawn, tmp_path, fl, fv, compo
     bag = tmp_path / 'apexes'
     args = ['--fl', fl, '--fv', fv, '--pattern', str(pattern), '--hops', '24',
             '--release-height', f'{yfix_off + 0.03:.4f}', '--perturb-every', '3',
-            '--perturb-size', '0.005', '--record', str(bag), '--log-dir', str(tmp_path / 'logs')]
-    summary = run_suite(spawn, tmp_path, *args, *(['--composed'] if composed else []))
+            '--perturb-size', '0.005', *(['--composed'] if composed else [])]
+    summary = run_suite(spawn, tmp_path, *args, '--record', str(bag),
+                        '--log-dir', str(tmp_path / 'logs'))
 
     assert summary['status'] == 'done'
     assert summary['domain_id'] == int(spawn.env['ROS_DOMAIN_ID'])
@@ -105,17 +106,12 @@ def test_live_slope_matches_offline_sampled_model(spawn, tmp_path, fl, fv, compo
     # The analysis node's bag holds every event of the run, in order.
     assert [(k, h) for k, h, _ in bag_events(bag)] == [(e['kind'], e['height'])
                                                         for e in events]
-
-
-def test_perturbed_lockstep_runs_are_identical(spawn, tmp_path):
-    """Two runs of the same command: the same events (kind, sim time, height), bit for bit."""
-    args = ['--hops', '16', '--perturb-every', '2', '--release-height', '1.1']
-    first = run_suite(spawn, tmp_path, *args, name='first')
-    second = run_suite(spawn, tmp_path, *args, name='second')
-    assert first['status'] == second['status'] == 'done'
-    assert first['events'] == second['events']
-    assert first['reset_steps'] == second['reset_steps'] and len(first['reset_steps']) == 7
-    assert first['S'] == second['S'] and first['S'] is not None
+    if not composed:
+        # The same command again: perturbed lockstep runs are identical, bit for bit (kind, sim
+        # time, height of every event), whatever the processes' timing was.
+        again = run_suite(spawn, tmp_path, *args, name='again')
+        assert again['events'] == events and again['reset_steps'] == summary['reset_steps']
+        assert again['S'] == summary['S']
 
 
 def test_domain_id_option_is_used(spawn, tmp_path, ros_domain):

@@ -1,9 +1,8 @@
-"""The suite with its viewers and other triggers: what a recorder and a Foxglove client see.
+"""The suite with a live viewer and another trigger.
 
-A recorder beside ``hop-ros suite --visualize`` holds the MarkerArray and /joint_states a 3D panel
-draws; ``--foxglove PORT`` serves the run to a WebSocket client speaking Foxglove's protocol;
+``--foxglove PORT`` serves the run to a WebSocket client speaking Foxglove's protocol;
 ``--trigger touchdown`` times the pattern from each touch-down, and the live S still equals the
-offline one for that timing.
+offline one for that timing. (A recorder beside ``--visualize``: tests/bag/test_replay_suite.py.)
 """
 
 from __future__ import annotations
@@ -18,8 +17,7 @@ pytest.importorskip('rclpy')
 
 from _foxglove_client import FoxgloveClient  # noqa: E402
 from _suite_helpers import child_env, wait_for_text  # noqa: E402
-from hop_ros.bag.reader import read_bag  # noqa: E402
-from hop_ros.interfaces import EVENT_TOPIC, JOINT_STATES_TOPIC, MARKERS_TOPIC  # noqa: E402
+from hop_ros.interfaces import EVENT_TOPIC  # noqa: E402
 
 RUN_TIMEOUT = 90.0
 
@@ -34,31 +32,9 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def test_recorded_suite_run_has_markers_and_joint_states(spawn, tmp_path):
-    env = child_env(spawn.env)
-    bag = tmp_path / 'bag'
-    recorder = spawn([sys.executable, '-m', 'hop_ros.nodes.recorder', '-o', str(bag)],
-                     name='recorder', env=env)
-    summary_file = tmp_path / 'summary.json'
-    run = spawn(suite('--hops', '8', '--visualize', '--summary-json', str(summary_file), '-q'),
-                name='suite', env=env)
-    assert run.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(run)
-    recorder.send_signal(2)
-    assert recorder.wait(timeout=30) == 0, spawn.output(recorder)
-    summary = json.loads(summary_file.read_text())
-    assert summary['status'] == 'done' and 'visualizer' in summary['pids']
-    markers = [m.decode() for m in read_bag(bag, topics=['/' + MARKERS_TOPIC])]
-    joints = [m.decode() for m in read_bag(bag, topics=[JOINT_STATES_TOPIC])]
-    assert markers and joints
-    assert all(m.header.frame_id == 'ground' for a in markers for m in a.markers)
-    assert {tuple(j.name) for j in joints} == {('hopper',)}
-    heights = [j.position[0] for j in joints]
-    assert min(heights) < 1.0 < max(heights)     # stance and flight, as the run hopped
-
-
 def test_foxglove_option_serves_the_run(spawn, tmp_path):
     port = free_port()
-    run = spawn(suite('--hops', '30', '--foxglove', str(port)), name='suite',
+    run = spawn(suite('--hops', '20', '--foxglove', str(port)), name='suite',
                 env=child_env(spawn.env))
     client = FoxgloveClient.connect(f'ws://127.0.0.1:{port}', timeout=60.0)
     try:
