@@ -24,11 +24,10 @@ import numpy as np
 from hop_ros.bag.errors import BagError
 from hop_ros.interfaces import (ACTIVATION_STAMPED_TOPIC, APEX_EVENT, EVENT_TOPIC, FORCE_TOPIC,
                                 RELEASE_EVENT, RETURN_MAP_FIELDS, RETURN_MAP_TOPIC, STATE_TOPIC)
-from hop_ros.model.analysis import ReturnMapEstimate, fit_return_map
+from hop_ros.model.analysis import ReturnMapEstimate
+from hop_ros.model.apex_pairs import FIT_HALFWIDTH, MIN_PAIRS, ApexPairs, windowed_fit
 
 FORMATS = ('.png', '.svg', '.pdf')
-# The analysis node's refinement of a windowed fit (hop_ros.nodes.analysis).
-WINDOW_ITERATIONS = 5
 _NS = 1e-9
 
 
@@ -66,28 +65,12 @@ def _stamp_s(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * _NS
 
 
+def _stamp_ns(msg) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
 def _first(values) -> float:
     return float(values[0]) if len(values) else math.nan
-
-
-class _Pairing:
-    """Apex pairs from apex/release events, as the analysis node forms them."""
-
-    def __init__(self, pairs: list) -> None:
-        self.pairs = pairs
-        self.previous: tuple[float, bool] | None = None
-        self.last_t = -math.inf
-
-    def event(self, kind: str, t: float, height: float) -> None:
-        if t < self.last_t:
-            self.previous = None   # the clock went back: a new simulation, no pair across it
-        self.last_t = t
-        if kind == RELEASE_EVENT:
-            self.previous = (height, True)
-            return
-        if self.previous is not None:
-            self.pairs.append((self.previous[0], height, self.previous[1]))
-        self.previous = (height, False)
 
 
 def read_run(bag, *, traces: bool = True, progress: bool | None = None) -> RunData:
@@ -101,7 +84,7 @@ def read_run(bag, *, traces: bool = True, progress: bool | None = None) -> RunDa
                        f'{", ".join(sorted(present)) or "none"})')
     total = sum(present[t].message_count for t in wanted)
     data = RunData()
-    pairing = _Pairing(data.pairs)
+    pairing = ApexPairs()
     for name in ('height', 'ground force', 'muscle force', 'activation'):
         data.traces[name] = Trace()
     activation_from_force = traces and FORCES in present
@@ -119,7 +102,9 @@ def read_run(bag, *, traces: bool = True, progress: bool | None = None) -> RunDa
                 elif kind == RELEASE_EVENT:
                     data.releases.append((t, height))
                 if kind in (APEX_EVENT, RELEASE_EVENT) and math.isfinite(height):
-                    pairing.event(kind, t, height)
+                    pair = pairing.add(kind, height, _stamp_ns(msg))
+                    if pair is not None:
+                        data.pairs.append(pair)
             elif m.topic == ESTIMATES:
                 if len(msg.data) == len(RETURN_MAP_FIELDS):
                     data.live_estimate = dict(zip(RETURN_MAP_FIELDS, map(float, msg.data)))
@@ -152,26 +137,17 @@ def _progress(total: int, desc: str, enabled: bool | None):
                 leave=False, disable=None if enabled is None else False, dynamic_ncols=True)
 
 
-def fit(pairs: Iterable[tuple[float, float, bool]], halfwidth: float = 0.0
-        ) -> ReturnMapEstimate:
-    """fit_return_map of the pairs; with ``halfwidth`` > 0 only of those with |y_n - yfix| <=
-    halfwidth, refined as the analysis node's ``fit_halfwidth`` does."""
+def fit(pairs: Iterable[tuple[float, float, bool]], halfwidth: float = FIT_HALFWIDTH,
+        min_pairs: int = MIN_PAIRS) -> ReturnMapEstimate | None:
+    """The analysis node's fit of these pairs (y_n, y_next, perturbed), or None where it would
+    publish none (:func:`hop_ros.model.apex_pairs.windowed_fit`; halfwidth 0: every pair)."""
     pairs = list(pairs)
-    x = np.array([p[0] for p in pairs], dtype=float)
-    y = np.array([p[1] for p in pairs], dtype=float)
-    est = fit_return_map(x, y)
-    if halfwidth > 0.0:
-        for _ in range(WINDOW_ITERATIONS):
-            if not math.isfinite(est.yfix):
-                break
-            inside = np.abs(x - est.yfix) <= halfwidth
-            if inside.sum() < 3:
-                break
-            est = fit_return_map(x[inside], y[inside])
-    return est
+    return windowed_fit(ApexPairs([p[0] for p in pairs], [p[1] for p in pairs],
+                                  [bool(p[2]) for p in pairs]), min_pairs, halfwidth)
 
 
-def plot_run(data: RunData, out: Path, *, title: str = '', halfwidth: float = 0.0) -> Path:
+def plot_run(data: RunData, out: Path, *, title: str = '', halfwidth: float = FIT_HALFWIDTH,
+             min_pairs: int = MIN_PAIRS) -> Path:
     """Draw ``data`` into ``out`` (format from the extension); returns ``out``."""
     import matplotlib
     matplotlib.use('Agg')
@@ -190,7 +166,7 @@ def plot_run(data: RunData, out: Path, *, title: str = '', halfwidth: float = 0.
     grid = fig.add_gridspec(len(rows), 2, height_ratios=rows)
     if top:
         _apex_panel(fig.add_subplot(grid[0, 0]), data)
-        _map_panel(fig.add_subplot(grid[0, 1]), data, halfwidth)
+        _map_panel(fig.add_subplot(grid[0, 1]), data, halfwidth, min_pairs)
     shared = None
     for i, row in enumerate(trace_rows, start=int(top)):
         ax = fig.add_subplot(grid[i, :], sharex=shared)
@@ -243,7 +219,7 @@ def _apex_panel(ax, data: RunData) -> None:
               frameon=False)
 
 
-def _map_panel(ax, data: RunData, halfwidth: float) -> None:
+def _map_panel(ax, data: RunData, halfwidth: float, min_pairs: int) -> None:
     from matplotlib.ticker import MaxNLocator
 
     ax.set(xlabel='y_n [m]', ylabel='y_n+1 [m]', title='return map')
@@ -262,8 +238,8 @@ def _map_panel(ax, data: RunData, halfwidth: float) -> None:
     if perturbed.any():
         ax.plot(x[perturbed], y[perturbed], 's', ms=5, mfc='none', color='C3',
                 label='pairs after a release')
-    est = fit(data.pairs, halfwidth)
-    if math.isfinite(est.S) and math.isfinite(est.yfix):
+    est = fit(data.pairs, halfwidth, min_pairs)
+    if est is not None:
         where = f', |y_n - yfix| <= {halfwidth:g} m' if halfwidth > 0 else ''
         ax.plot(span, est.yfix + est.S * (span - est.yfix), color='C1', lw=1.2,
                 label=f'fit: S = {est.S:.3f}, n = {est.n}{where}')
@@ -313,10 +289,10 @@ def _cmd_plot(args) -> int:
     data = read_run(args.bag, traces=not args.no_traces,
                     progress=True if args.progress else None)
     plot_run(data, out, title=args.title if args.title is not None else Path(args.bag).name,
-             halfwidth=args.fit_halfwidth)
-    est = fit(data.pairs, args.fit_halfwidth)
+             halfwidth=args.fit_halfwidth, min_pairs=args.min_pairs)
+    est = fit(data.pairs, args.fit_halfwidth, args.min_pairs)
     summary = (f'S = {est.S:.4f}, yfix = {est.yfix:.4f} m from {est.n} pairs'
-               if math.isfinite(est.S) and math.isfinite(est.yfix) else 'no fit')
+               if est is not None else 'no fit (too few perturbed pairs near a fixed point)')
     print(f'{out}: {len(data.apexes)} apexes, {len(data.releases)} releases, {summary}')
     return 0
 
@@ -329,9 +305,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument('bag', metavar='BAG', help='bag directory (or one .mcap file)')
     p.add_argument('-o', '--output', type=_output,
                    help='figure file: .png, .svg or .pdf (default: BAG.png beside the bag)')
-    p.add_argument('--fit-halfwidth', type=_halfwidth, default=0.0, metavar='M',
-                   help='fit only pairs with |y_n - yfix| <= M [m], as the analysis node '
-                        '(default 0: all pairs)')
+    p.add_argument('--fit-halfwidth', type=_halfwidth, default=FIT_HALFWIDTH, metavar='M',
+                   help=f'fit only pairs with |y_n - yfix| <= M [m], as the analysis node '
+                        f'(default {FIT_HALFWIDTH:g}; 0: all pairs)')
+    p.add_argument('--min-pairs', type=int, default=MIN_PAIRS, metavar='N',
+                   help=f'perturbed pairs the fit needs, as the analysis node ({MIN_PAIRS})')
     p.add_argument('--no-traces', action='store_true',
                    help='skip the 1 kHz topics (height, forces, activation): a quick look')
     p.add_argument('--title', help='figure title (default: the bag name)')

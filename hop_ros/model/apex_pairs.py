@@ -20,6 +20,9 @@ APEX, RELEASE = 'apex', 'release'
 # Refitting inside the window around the current fixed point settles in a few rounds (the window
 # moves by much less than its width).
 WINDOW_ITERATIONS = 3
+# The analysis node's defaults (its parameters min_pairs and fit_halfwidth; hop-ros plot's too).
+MIN_PAIRS = 4
+FIT_HALFWIDTH = 0.01      # [m]
 
 
 @dataclass

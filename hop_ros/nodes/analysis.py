@@ -20,7 +20,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from hop_ros.model.apex_pairs import ApexPairs, windowed_fit
+from hop_ros.model.apex_pairs import FIT_HALFWIDTH, MIN_PAIRS, ApexPairs, windowed_fit
 from hop_ros.interfaces import (ANALYSIS, APEX_TOPIC, COMPRESSIONS, EVENT_KINDS, EVENT_QOS,
                                 EVENT_TOPIC, PAIRS_TOPIC, RETURN_MAP_FIELDS, RETURN_MAP_TOPIC,
                                 TOPIC_TYPES)
@@ -43,11 +43,11 @@ class AnalysisNode(Node):
             self, 'compression', 'zstd', 'Chunk compression of the bag.', choices=COMPRESSIONS,
             read_only=True)
         self._min_pairs = declare_int(
-            self, 'min_pairs', 4, 1, 100000,
+            self, 'min_pairs', MIN_PAIRS, 1, 100000,
             'Perturbed pairs (pairs starting at a release) inside the fit window needed before '
             'the return map is published.')
         self._fit_halfwidth = declare_float(
-            self, 'fit_halfwidth', 0.01, 0.0, 0.5,
+            self, 'fit_halfwidth', FIT_HALFWIDTH, 0.0, 0.5,
             'Only pairs with |y_n - yfix| <= this [m] enter the fit; the return map is only '
             'locally linear, and S is its slope at the fixed point (0 = use every pair).')
         self.add_on_set_parameters_callback(self._on_set_parameters)

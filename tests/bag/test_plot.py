@@ -93,7 +93,7 @@ def test_pairs_and_fit_as_the_analysis_node_makes_them(tmp_path):
     assert data.pairs == pairs                                  # releases start chains
     assert [h for _, h in data.releases] == list(RELEASES.values())
     assert len(data.apexes) == CHAIN * len(RELEASES)
-    est = fit(data.pairs)
+    est = fit(data.pairs, halfwidth=0.0, min_pairs=0)
     assert est.S == pytest.approx(S, abs=1e-9) and est.yfix == pytest.approx(YFIX, abs=1e-9)
     assert data.live_estimate['S'] == S and data.live_estimate['n'] == 18.0
     assert sorted(data.traces) == ['activation', 'ground force', 'height', 'muscle force']
@@ -104,15 +104,18 @@ def test_windowed_fit_keeps_only_pairs_near_the_fixed_point():
     _, pairs = expected_run()
     # A point far off the line, far from yfix: the window drops it, the whole fit does not.
     pairs = pairs + [(1.2, 1.3, True)]
-    assert fit(pairs).S != pytest.approx(S, abs=1e-3)
-    est = fit(pairs, halfwidth=0.05)
+    assert fit(pairs, halfwidth=0.0, min_pairs=0).S != pytest.approx(S, abs=1e-3)
+    est = fit(pairs, halfwidth=0.05, min_pairs=0)
     assert est.S == pytest.approx(S, abs=1e-9) and est.n == len(pairs) - 1
 
 
 def test_plot_writes_a_png_and_says_what_it_found(tmp_path, capsys):
     bag = write_run_bag(tmp_path / 'run')
     out = tmp_path / 'figs' / 'run.png'
-    assert cli.main(['plot', str(bag), '-o', str(out)]) == 0
+    # The synthetic run has 3 releases: the fit takes every pair (the analysis node's settings
+    # for such a run), not the default window.
+    assert cli.main(['plot', str(bag), '-o', str(out), '--fit-halfwidth', '0',
+                     '--min-pairs', '0']) == 0
     assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     line = capsys.readouterr().out.strip()
     assert line == (f'{out}: 18 apexes, 3 releases, S = {S:.4f}, yfix = {YFIX:.4f} m '
