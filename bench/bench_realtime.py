@@ -129,19 +129,41 @@ print(f'RESULT {state["k"]} {a.size} {state["missed"]} {q[0]} {q[1]} {q[2]} '
 '''
 
 
+ECHO = r'''
+import rclpy
+from rclpy.experimental import EventsExecutor
+from sensor_msgs.msg import JointState
+from hop_ros.interfaces import COMMAND_QOS, FORCE_TOPIC, STATE_QOS, STATE_TOPIC
+from hop_ros.nodes.common import profile
+rclpy.init()
+node = rclpy.create_node('echo')
+pub = node.create_publisher(JointState, FORCE_TOPIC, profile(COMMAND_QOS))
+node.create_subscription(JointState, STATE_TOPIC, pub.publish, profile(STATE_QOS))
+ex = EventsExecutor()
+ex.add_node(node)
+while True:
+    ex.spin_once(timeout_sec=0.5)
+'''
+
+
 def foreign_part(seconds: float) -> None:
     print(f'\n[2] foreign loop: a driver process streams hopper/state at 1 kHz for {seconds:g} s '
           f'to an actuator process (state stamp -> force received)')
-    print(f'  {"load":6s} {"states":>7s} {"answers":>7s} {"missed":>7s} {"p50":>6s} {"p99":>6s} '
-          f'{"p99.9":>6s} {"max":>6s} [us]  rate')
-    for hogged in (False, True):
+    print('  against the actuator, and against a bare rclpy node that echoes each state (the floor')
+    print('  of a Python round trip on this machine, measured side by side)')
+    print(f'  {"load":6s} {"answered by":12s} {"states":>7s} {"answers":>7s} {"missed":>7s} '
+          f'{"p50":>6s} {"p99":>6s} {"p99.9":>6s} {"max":>6s} [us]  rate')
+    answerers = {
+        'actuator': [sys.executable, '-m', 'hop_ros.nodes.actuator', '--ros-args', '-p',
+                     'activation_source:=latest', '-p', 'initial_activation:=1.0'],
+        'bare echo': [sys.executable, '-c', ECHO],
+    }
+    for hogged, who in ((h, w) for h in (False, True) for w in answerers):
         env = bench_env()
         with cpu_hog(hogged):
             actuator = subprocess.Popen(
-                [sys.executable, '-m', 'hop_ros.nodes.actuator', '--ros-args', '-p',
-                 'activation_source:=latest', '-p', 'initial_activation:=1.0'],
-                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                start_new_session=True)
+                answerers[who], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                start_new_session=True, cwd=ROOT)
             try:
                 out = subprocess.run([sys.executable, '-c', DRIVER, str(seconds)], env=env,
                                      capture_output=True, text=True, timeout=seconds + 60,
@@ -149,12 +171,13 @@ def foreign_part(seconds: float) -> None:
             finally:
                 from hop_ros import rosenv
                 rosenv.stop(actuator)
+        load = '1 hog' if hogged else 'idle'
         line = next((x for x in out.stdout.splitlines() if x.startswith('RESULT')), None)
         if line is None:
-            print(f'  {"1 hog" if hogged else "idle":6s} driver failed: {out.stderr[-300:]}')
+            print(f'  {load:6s} {who:12s} driver failed: {out.stderr[-300:]}')
             continue
         k, n, missed, p50, p99, p999, mx, wall = line.split()[1:]
-        print(f'  {"1 hog" if hogged else "idle":6s} {int(k):7d} {int(n):7d} {int(missed):7d} '
+        print(f'  {load:6s} {who:12s} {int(k):7d} {int(n):7d} {int(missed):7d} '
               f'{us(float(p50))} {us(float(p99))} {us(float(p999))} {us(float(mx))}       '
               f'{int(k) / float(wall):.0f}/s', flush=True)
 
