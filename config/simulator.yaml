@@ -8,6 +8,7 @@
     mode: lockstep            # lockstep (deterministic) | realtime (wall-clock paced)
     step_timeout: 1.0         # [s] no answer this long -> a warning + re-send of the state
     start_timeout: 0.0        # [s] no answer to the start probe this long -> error (0 = wait)
+    max_wait: 0.0             # [s] realtime: a late step waits this long, then holds the force
     max_hops: 0               # end the run after this many apexes (0 = unlimited)
     max_sim_time: 0.0         # [s] end the run at this simulation time (0.0 = unlimited)
     wait_for_nodes: ['']      # step only once these nodes (by name) subscribe (state or events)

@@ -13,10 +13,11 @@ def loop_diagnostics(report: dict, name: str, hardware_id: str, stamp) -> Diagno
     values = {**report, **{f'reply_latency_{k}_s' if k != 'n' else 'replies': v
                            for k, v in latency.items()}}
     status = DiagnosticStatus(
-        level=DiagnosticStatus.WARN if report['late_fraction'] > LATE_WARN
+        level=DiagnosticStatus.WARN if report['late_fraction'] > LATE_WARN or report['held_steps']
         else DiagnosticStatus.OK,
         name=f'{name}: loop', hardware_id=hardware_id,
-        message=f'{report["mode"]}, {report["late_steps"]} of {report["steps"]} steps late',
+        message=(f'{report["mode"]}, {report["late_steps"]} of {report["steps"]} steps late, '
+                 f'{report["held_steps"]} held'),
         values=[KeyValue(key=k, value='' if v is None else str(v)) for k, v in values.items()])
     msg = DiagnosticArray(status=[status])
     msg.header.stamp = stamp

@@ -41,25 +41,29 @@ class LatencyHistogram:
 class LoopStats:
     """What the simulator's loop reports: steps, late steps, lateness and reply latency.
 
-    ``late`` steps are integrated with a held force because the answer for the step had not
-    arrived by its deadline (realtime only; lockstep waits by definition). Lateness is how far
-    behind its due wall time a step was integrated (timer jitter, catch-up). A *slip* moves the
-    schedule back when the loop fell too far behind to catch up (the process was descheduled):
+    A *late* step's answer had not come when the step was due (realtime only; lockstep waits by
+    definition). Lateness: how far behind its due wall time a step was integrated (a late
+    answer, or the timer firing late). A *held* step used the last force received because its own answer had not come
+    within ``max_wait`` of the deadline. A *slip* moves the schedule back when the loop fell too
+    far behind to catch up (the process was descheduled, or answers keep coming late):
     simulation time then lags wall time by ``slipped_s`` in all.
     """
 
     def __init__(self) -> None:
         self.steps = 0
         self.late_steps = 0
+        self.held_steps = 0
         self.max_late = 0.0
         self.slips = 0
         self.slipped = 0.0
         self.replies = LatencyHistogram()
 
-    def step(self, late: bool, lateness: float = 0.0) -> None:
+    def step(self, late: bool, lateness: float = 0.0, held: bool = False) -> None:
         self.steps += 1
         if late:
             self.late_steps += 1
+        if held:
+            self.held_steps += 1
         if lateness > self.max_late:
             self.max_late = lateness
 
@@ -76,6 +80,7 @@ class LoopStats:
         latency['max'] = self.replies.max if self.replies.n else None
         latency['n'] = self.replies.n
         return {'steps': self.steps, 'late_steps': self.late_steps,
+                'held_steps': self.held_steps,
                 'late_fraction': self.late_steps / self.steps if self.steps else 0.0,
                 'max_late_s': self.max_late, 'slips': self.slips, 'slipped_s': self.slipped,
                 'reply_latency_s': latency}

@@ -80,7 +80,9 @@ class SimulatorNode(Node):
         self._sent = [(-1, 0.0), (-1, 0.0)]      # (step, wall time) of the last two states
         self._probe_since = 0.0
         self._late_logged = -LATE_LOG_PERIOD
-        self._wall0 = 0.0
+        self._waited_step = -1                    # realtime: the step that waited for its answer
+        self._wall0 = 0.0       # realtime: the schedule's origin (moved back by slips)
+        self._started = 0.0     # when stepping began
         self._counts = (0, 0)                    # state subscribers, command publishers
         self._clock_listeners = 0
 
@@ -210,6 +212,9 @@ class SimulatorNode(Node):
             self._start_running(now)
         if self._mode == 'realtime':
             self._answer = (step, force)
+            if step == self.step and self.phase == RUNNING and \
+                    now > self._wall0 + (step + 1) * self._ts:
+                self._on_tick()   # a late answer the loop is waiting for: its step is due
             return
         if step != self.step:
             return  # an answer to an earlier step (duplicate or stale): already integrated
@@ -222,7 +227,7 @@ class SimulatorNode(Node):
             self._publish_state()
 
     def _start_running(self, now: float) -> None:
-        self.phase, self._wall0, self.stalled = RUNNING, now, False
+        self.phase, self._wall0, self._started, self.stalled = RUNNING, now, now, False
         self.get_logger().info(f'{self._mode} started: the probe state was answered on '
                                f'{self._command_sub.topic_name}')
 
@@ -242,17 +247,24 @@ class SimulatorNode(Node):
             due = self.step + 1
         for _ in range(due - self.step):
             answer = self._answer
-            on_time = answer is not None and answer[0] == self.step
-            # Late or missing: hold the last force received.
-            force = answer[1] if answer is not None else 0.0
+            answered = answer is not None and answer[0] == self.step
             lateness = now - (self._wall0 + (self.step + 1) * self._ts)
-            self.stats.step(not on_time, lateness)
-            if not on_time and now - self._late_logged >= LATE_LOG_PERIOD:
-                # Throttled here: rclpy's own throttle costs ~0.3 ms a call, on every late step.
+            if not answered and lateness < self._cfg.max_wait:
+                # The answer may still come: its arrival integrates the step (the schedule
+                # slips by the wait).
+                self._waited_step = self.step
+                return
+            # In time, or late but here; else (missing past max_wait) the last force is held.
+            force = answer[1] if answer is not None else 0.0
+            late = not answered or self._waited_step == self.step
+            self.stats.step(late, lateness, held=not answered)
+            if not answered and now - self._late_logged >= LATE_LOG_PERIOD:
+                # Throttled here: rclpy's own throttle costs ~0.2 ms a call, on every late step.
                 self._late_logged = now
                 self.get_logger().warning(
-                    f'realtime: no answer for step {self.step} in time; holding the last force '
-                    f'({self.stats.late_steps} late steps so far)')
+                    f'realtime: no answer for step {self.step} within '
+                    f'{self._cfg.max_wait * 1e3:g} ms of its deadline; holding the last force '
+                    f'({self.stats.held_steps} held so far)')
             self._advance(force)
             if self.phase == FINISHED:
                 return
@@ -323,7 +335,7 @@ class SimulatorNode(Node):
 
     def report(self) -> dict:
         """The loop's accounting (msg_docs/diagnostics.md), also published on /diagnostics."""
-        wall = time.monotonic() - self._wall0 if self._wall0 else 0.0
+        wall = time.monotonic() - self._started if self._started else 0.0
         return dict(self.stats.report(), mode=self._mode, phase=self.phase,
                     sim_time=self.step * self._ts, apexes=self.apex_count,
                     run_id=self._info['run_id'],
@@ -341,16 +353,16 @@ class SimulatorNode(Node):
         self.phase = FINISHED
         self.stalled = False
         self.exit_status = status
-        if self._wall0 or self.stats.steps:
+        if self._started:
             self._publish_diagnostics()
         # The outcome goes into the durable run description: a late joiner still learns it.
         self._info['result'] = dict(self.report(), reason=reason, exit_status=status)
         self._info_pub.publish(run_info.to_msg(self._info))
-        wall = time.monotonic() - self._wall0 if self._wall0 else 0.0
+        wall = time.monotonic() - self._started if self._started else 0.0
         self.get_logger().info(f'run finished: {reason} at t = {self.step * self._ts:.6f} s '
                                f'(step {self.step}; {wall:.2f} s wall, '
                                f'{self.step / max(wall, 1e-9):.0f} steps/s; '
-                               f'{self.stats.late_steps} late)')
+                               f'{self.stats.late_steps} late, {self.stats.held_steps} held)')
         if not self.done.done():
             self.done.set_result(reason)
 

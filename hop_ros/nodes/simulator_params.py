@@ -20,8 +20,8 @@ from hop_ros.nodes.common import (StartupError, declare_float, declare_int, decl
 from hop_ros.nodes.model_params import declare_model_params
 
 # Parameters that may change while the simulator runs (the others are read-only).
-RUNTIME = ('release_height', 'step_timeout', 'max_hops', 'max_sim_time', 'perturb_every',
-           'perturb_size')
+RUNTIME = ('release_height', 'step_timeout', 'max_wait', 'max_hops', 'max_sim_time',
+           'perturb_every', 'perturb_size')
 
 
 @dataclass
@@ -31,6 +31,7 @@ class SimulatorSettings:
     mode: str
     step_timeout: float
     start_timeout: float
+    max_wait: float
     max_hops: int
     max_sim_time: float
     wait_for: list[str]
@@ -81,6 +82,11 @@ def declare_simulator(node) -> SimulatorSettings:
         node, 'start_timeout', 0.0, 0.0, 3600.0,
         'Seconds to wait for the first answer (to the probe state of step 0) before ending '
         'with an error, exit status 1 (0 = wait as long as it takes).', read_only=True)
+    max_wait = declare_float(
+        node, 'max_wait', 0.0, 0.0, 1.0,
+        'Realtime: how long past its deadline a step may wait for its own answer [s] before the '
+        'last force is held instead (0 = hold at once: a plant that never waits). A step that '
+        'waits is late, and the schedule slips by the wait.')
     max_hops = declare_int(node, 'max_hops', 0, 0, 1_000_000_000,
                            'End the run after this many apexes (0 = unlimited).')
     max_sim_time = declare_float(node, 'max_sim_time', 0.0, 0.0, 1e7,
@@ -109,8 +115,9 @@ def declare_simulator(node) -> SimulatorSettings:
     if ts_ns <= 0 or abs(ts_ns - period * 1e9) > 1e-3:
         raise StartupError(f'control_period={period!r}: expected a whole number of '
                            f'nanoseconds in [1e-05, 0.1] s')
-    settings = SimulatorSettings(release, ts_ns, mode, step_timeout, start_timeout, max_hops,
-                                 max_sim_time, wait_for, every, size, form, topic, params)
+    settings = SimulatorSettings(release, ts_ns, mode, step_timeout, start_timeout, max_wait,
+                                 max_hops, max_sim_time, wait_for, every, size, form, topic,
+                                 params)
     error = settings.release_error(release)
     if error:
         raise StartupError(error)

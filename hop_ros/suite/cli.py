@@ -92,6 +92,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         default=0.001, help='simulator control period Ts [s] (0.001 = 1 kHz)')
     parser.add_argument('--mode', choices=MODES, default='lockstep',
                         help='simulator stepping (lockstep)')
+    parser.add_argument('--max-wait', type=_ranged(float, 0.0, 1.0, what='s'), default=0.005,
+                        metavar='S', help='realtime: how long past its deadline a step may wait '
+                        'for its own answer before the last force is held (0.005; 0 = never '
+                        'wait, a plant that holds)')
     parser.add_argument('--trigger', choices=TRIGGERS, default='apex',
                         help='what restarts the activation pattern (apex, as in the paper)')
     parser.add_argument('--visualize', action='store_true',

@@ -111,7 +111,8 @@ def node_parameters(args, pattern_file: Path, release: float,
                     'perturb_size': float(args.perturb_size),
                     # The start gate: the actuator and the pattern node listen before step 0.
                     'wait_for_nodes': [ACTUATOR, ACTIVATION_PATTERN],
-                    'start_timeout': PROBE_TIMEOUT},
+                    'start_timeout': PROBE_TIMEOUT,
+                    **({'max_wait': float(args.max_wait)} if realtime else {})},
         # Lockstep may wait for the stamped activation of each state; realtime never waits.
         ACTUATOR: {'fl_model': args.fl, 'fv_model': args.fv,
                    'activation_source': 'auto' if realtime else 'stamped',

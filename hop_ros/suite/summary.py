@@ -52,7 +52,8 @@ def fill_results(summary: dict[str, Any], obs: RunObserver, control_period: floa
     result = dict(outcome['result']) if outcome else {}
     summary['simulator'] = result or None
     summary['run_id'] = outcome['run_id'] if outcome else None
-    for key in ('steps', 'late_steps', 'late_fraction', 'max_late_s', 'slips', 'slipped_s',
+    for key in ('steps', 'late_steps', 'held_steps', 'late_fraction', 'max_late_s', 'slips',
+                'slipped_s',
                 'reply_latency_s', 'sim_time', 'real_time_factor'):
         summary[key] = result.get(key)
 
@@ -93,7 +94,7 @@ def format_summary(summary: dict[str, Any]) -> str:
     if summary.get('mode') == 'realtime' and summary.get('steps'):
         latency = summary.get('reply_latency_s') or {}
         lines.append(f'  realtime: {summary["late_steps"]} of {summary["steps"]} steps late, '
-                     f'max lateness {f(summary.get("max_late_s"), "%.6f")} s, reply latency '
+                     f'{summary["held_steps"]} held, {summary["slips"]} slips, max lateness {f(summary.get("max_late_s"), "%.6f")} s, reply latency '
                      f'p50 {f(latency.get("p50"), "%.6f")} / p99 {f(latency.get("p99"), "%.6f")}'
                      f' / max {f(latency.get("max"), "%.6f")} s')
     for name, ref in (summary.get('offline') or {}).items():

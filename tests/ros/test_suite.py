@@ -183,8 +183,9 @@ def test_realtime_run_reports_its_deadlines(spawn, tmp_path):
     assert summary['status'] == 'done' and summary['S'] is not None
     assert summary['apexes_analysed'] == 24
     assert summary['steps'] == round(summary['sim_time'] / CONTROL_PERIOD) > 10_000
-    assert 0 <= summary['late_steps'] <= summary['steps']
-    assert summary['max_late_s'] >= 0.0
+    assert 0 <= summary['held_steps'] <= summary['late_steps'] <= summary['steps']
+    assert summary['max_late_s'] >= 0.0 and summary['slipped_s'] >= 0.0
+    assert summary['parameters']['simulator']['max_wait'] == 0.005
     latency = summary['reply_latency_s']
     assert 0 < latency['p50'] <= latency['p99'] <= latency['max']
     # Late answers are held, not lost: the estimate still belongs to this model.
