@@ -35,7 +35,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _runs import ROOT, bench_env, cpu_hog, run_suite  # noqa: E402
 
-GOALS = 'goals: multi-process idle <= 0.5 % late, reply p99 <= 500 us, |S - S_offline| <= 0.03'
+GOALS = ('goals: multi-process idle <= 0.5 % late, reply p99 <= 500 us, |S - S_offline| <= 0.03; '
+         'late steps wait up to 5 ms (--max-wait), held ones use the last force')
 
 
 def us(x) -> str:
@@ -44,8 +45,8 @@ def us(x) -> str:
 
 def suite_part(hops: int, timeout: float, workdir: Path) -> None:
     print(f'\n[1] hop-ros suite --mode realtime --hops {hops} (1 kHz), {GOALS}')
-    print(f'  {"load":6s} {"layout":13s} {"executor":8s} {"late":>12s} {"max late":>9s} '
-          f'{"slips":>5s} {"p50":>6s} {"p99":>6s} {"p99.9":>6s} {"max":>6s} [us]  '
+    print(f'  {"load":6s} {"layout":13s} {"executor":8s} {"late":>12s} {"held":>5s} '
+          f'{"max late":>9s} {"slips":>5s} {"p50":>6s} {"p99":>6s} {"p99.9":>6s} {"max":>6s} [us]  '
           f'{"S live":>7s} {"S offl":>7s}  status')
     for hogged in (False, True):
         with cpu_hog(hogged):
@@ -60,7 +61,8 @@ def suite_part(hops: int, timeout: float, workdir: Path) -> None:
                     live = s.get('S')
                     print(f'  {"1 hog" if hogged else "idle":6s} '
                           f'{"composed" if composed else "multi-process":13s} {executor:8s} '
-                          f'{late:5d}/{steps:6d} {s.get("max_late_s") or 0:9.4f} '
+                          f'{late:5d}/{steps:6d} {s.get("held_steps") or 0:5d} '
+                          f'{s.get("max_late_s") or 0:9.4f} '
                           f'{s.get("slips") or 0:5d} {us(lat.get("p50"))} {us(lat.get("p99"))} '
                           f'{us(lat.get("p99.9"))} {us(lat.get("max"))}       '
                           f'{"   n/a" if live is None else f"{live:7.4f}"} '
