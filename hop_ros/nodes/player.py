@@ -192,12 +192,13 @@ class Player(Node):
 
     @staticmethod
     def _publish(pub, data: bytes) -> None:
-        from rclpy.subscription import RCLError  # the C extension's error, re-exported there
+        # The C extension's error; rclpy re-exports it in no module common to Jazzy and Kilted.
+        from rclpy.impl.implementation_singleton import rclpy_implementation
         while True:
             try:
                 pub.publish(data)
                 return
-            except RCLError:
+            except rclpy_implementation.RCLError:
                 # Backpressure of a KEEP_ALL writer, not a failure: offer it again shortly.
                 if not rclpy.ok():
                     return
