@@ -12,7 +12,6 @@ with this interpreter so the wheels' library path travels with their bootstrap f
 
 from __future__ import annotations
 
-import fnmatch
 import glob
 import os
 import random
@@ -146,13 +145,18 @@ def _group_alive(pgid: int) -> bool:
     except (ProcessLookupError, PermissionError):
         return False
     # Members that already exited but are not reaped yet (zombies) do not count.
-    return any(_state(pid) not in ('Z', 'X', None) for pid in group_members(pgid))
+    return any(alive(pid) for pid in group_members(pgid))
 
 
 def _wait_group(pgid: int, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while _group_alive(pgid) and time.monotonic() < deadline:
         time.sleep(0.02)
+
+
+def alive(pid: int) -> bool:
+    """Whether ``pid`` runs (an exited process its parent has not reaped yet does not)."""
+    return process_state(pid) not in ('Z', 'X', None)
 
 
 def group_members(pgid: int) -> list[int]:
@@ -169,7 +173,8 @@ def group_members(pgid: int) -> list[int]:
     return members
 
 
-def _state(pid: int) -> str | None:
+def process_state(pid: int) -> str | None:
+    """The state letter of process ``pid`` (R, S, Z, ...) from /proc, None if there is none."""
     try:
         with open(f'/proc/{pid}/stat', encoding='utf-8', errors='replace') as fh:
             return fh.read().rsplit(')', 1)[1].split()[0]
@@ -177,8 +182,10 @@ def _state(pid: int) -> str | None:
         return None
 
 
-# The names Fast DDS gives its segments, port files and their lock files in /dev/shm.
-SHM_PATTERNS = ('/dev/shm/fastdds_*', '/dev/shm/fast_datasharing*')
+# The names Fast DDS gives its segments, port files and their lock files in /dev/shm: fastdds_*
+# from Fast DDS 3 (Kilted), fastrtps_* from Fast DDS 2 (Jazzy); sem.* are their port mutexes.
+SHM_PREFIXES = ('/dev/shm/fastdds_', '/dev/shm/fastrtps_', '/dev/shm/fast_datasharing',
+                '/dev/shm/sem.fastdds_', '/dev/shm/sem.fastrtps_')
 
 
 def held_shm_files(pgid: int | None = None) -> dict[str, tuple[int, int]]:
@@ -243,4 +250,4 @@ def clean_shm(files: Mapping[str, tuple[int, int]]) -> int:
 
 
 def _is_fastdds(path: str) -> bool:
-    return any(fnmatch.fnmatchcase(path, pattern) for pattern in SHM_PATTERNS)
+    return path.startswith(SHM_PREFIXES)

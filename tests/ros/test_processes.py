@@ -17,6 +17,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from _suite_helpers import child_env, wait_for_text  # noqa: E402
+from hop_ros import rosenv  # noqa: E402
 from hop_ros.suite.processes import ros2_run_available  # noqa: E402
 
 RUN_TIMEOUT = 90.0
@@ -29,9 +30,9 @@ def descendants(pid: int) -> set[int]:
     parents: dict[int, list[int]] = {}
     for entry in os.listdir('/proc'):
         if entry.isdigit():
-            stat = _stat(int(entry))
-            if stat is not None:
-                parents.setdefault(stat[1], []).append(int(entry))
+            parent = _parent(int(entry))
+            if parent is not None:
+                parents.setdefault(parent, []).append(int(entry))
     found, todo = set(), [pid]
     while todo:
         for child in parents.get(todo.pop(), []):
@@ -41,18 +42,12 @@ def descendants(pid: int) -> set[int]:
     return found
 
 
-def _stat(pid: int) -> tuple[str, int] | None:
+def _parent(pid: int) -> int | None:
     try:
         with open(f'/proc/{pid}/stat', encoding='utf-8', errors='replace') as fh:
-            fields = fh.read().rsplit(')', 1)[1].split()
-    except (OSError, IndexError):
+            return int(fh.read().rsplit(')', 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
         return None
-    return fields[0], int(fields[1])
-
-
-def alive(pid: int) -> bool:
-    stat = _stat(pid)
-    return stat is not None and stat[0] not in ('Z', 'X')
 
 
 LAUNCHERS = ['python -m', 'composed', 'ros2 run']
@@ -83,9 +78,9 @@ def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
     assert len(run) == {'python -m': 4, 'composed': 1, 'ros2 run': 8}[launcher], run
     os.kill(runner.pid, sig)
     deadline = time.monotonic() + GONE_WITHIN
-    while any(alive(p) for p in run) and time.monotonic() < deadline:
+    while any(rosenv.alive(p) for p in run) and time.monotonic() < deadline:
         time.sleep(0.05)
-    left = sorted(p for p in run if alive(p))
+    left = sorted(p for p in run if rosenv.alive(p))
     assert not left, f'still running {GONE_WITHIN} s after {sig.name}: {left}'
     assert runner.wait(timeout=60) == EXPECTED_EXIT[sig]
     assert 'Traceback' not in spawn.output(runner)

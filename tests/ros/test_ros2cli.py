@@ -62,14 +62,6 @@ NODE_START = {
 
 # --- processes ---------------------------------------------------------------------------------
 
-def _state(pid: int) -> str | None:
-    try:
-        with open(f'/proc/{pid}/stat', encoding='utf-8', errors='replace') as fh:
-            return fh.read().rsplit(')', 1)[1].split()[0]
-    except (OSError, IndexError):
-        return None
-
-
 def marked_processes(marker: str) -> list[str]:
     """Live processes whose environment carries ``MARKER=marker``, as 'pid cmdline'."""
     needle = f'{MARKER}={marker}'.encode()
@@ -84,13 +76,13 @@ def marked_processes(marker: str) -> list[str]:
                 cmdline = fh.read().replace(b'\0', b' ').decode(errors='replace').strip()
         except OSError:
             continue
-        if _state(pid) not in ('Z', 'X', None):
+        if rosenv.alive(pid):
             found.append(f'{pid} {cmdline}')
     return found
 
 
 def live_group_members(pgid: int) -> list[int]:
-    return [pid for pid in rosenv.group_members(pgid) if _state(pid) not in ('Z', 'X', None)]
+    return [pid for pid in rosenv.group_members(pgid) if rosenv.alive(pid)]
 
 
 class Cli:

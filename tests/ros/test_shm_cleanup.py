@@ -31,24 +31,25 @@ HUNG_NODE = textwrap.dedent('''
     node = rclpy.create_node(sys.argv[1])
     pub = node.create_publisher(Float64, 'hung/value', 10)
     sub = node.create_subscription(Float64, 'hung/value', lambda m: None, 10)
-    if sys.argv[2:] != ['polite']:
+    stop = []
+    if sys.argv[2:] == ['polite']:
+        # A flag, not KeyboardInterrupt: one raised inside spin_once can crash the process.
+        signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    else:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
     print('ready', flush=True)
     end = time.monotonic() + 120          # bounded even if nobody stops it
-    try:
-        while time.monotonic() < end:
-            pub.publish(Float64(data=1.0))
-            rclpy.spin_once(node, timeout_sec=0.05)
-    except KeyboardInterrupt:
-        pass
+    while time.monotonic() < end and not stop:
+        pub.publish(Float64(data=1.0))
+        rclpy.spin_once(node, timeout_sec=0.05)
     node.destroy_node()
     rclpy.shutdown()
 ''')
 
 
 def held(pids=None) -> dict[str, tuple[int, int]]:
-    """{path: (st_dev, st_ino)} of the /dev/shm/fastdds* files the given processes (default:
+    """{path: (st_dev, st_ino)} of the Fast DDS files in /dev/shm the given processes (default:
     every process) map or hold open, read from /proc here so as not to trust the code tested."""
     pids = [int(p) for p in os.listdir('/proc') if p.isdigit()] if pids is None else pids
     files = {}
@@ -61,7 +62,7 @@ def held(pids=None) -> dict[str, tuple[int, int]]:
             continue
         for line in lines:
             fields = line.split(maxsplit=5)
-            if len(fields) == 6 and fields[5].startswith('/dev/shm/fastdds'):
+            if len(fields) == 6 and fields[5].startswith(rosenv.SHM_PREFIXES):
                 major, minor = (int(x, 16) for x in fields[3].split(':'))
                 files[fields[5]] = (os.makedev(major, minor), int(fields[4]))
         for fd in fds:
@@ -70,7 +71,7 @@ def held(pids=None) -> dict[str, tuple[int, int]]:
                 st = os.stat(f'/proc/{pid}/fd/{fd}')
             except OSError:
                 continue
-            if target.startswith('/dev/shm/fastdds'):
+            if target.startswith(rosenv.SHM_PREFIXES):
                 files[target] = (st.st_dev, st.st_ino)
     return files
 
@@ -96,8 +97,9 @@ def same_file(path: str, ident) -> bool:
 def unrelated_files():
     """Fast DDS-named files that no process holds and that are old: someone else's leftovers
     (another user's, another run's). Not ours to remove."""
-    stem = f'/dev/shm/fastdds_hoptest_{uuid.uuid4().hex[:16]}'
-    paths = [stem, stem + '_el']
+    tag = uuid.uuid4().hex[:16]
+    paths = [f'/dev/shm/{family}_hoptest_{tag}{suffix}' for family in ('fastdds', 'fastrtps')
+             for suffix in ('', '_el')]
     for path in paths:
         with open(path, 'wb') as fh:
             fh.write(b'\0' * 64)
@@ -178,4 +180,4 @@ def test_teardown_removes_what_a_killed_node_left_once_its_peers_are_gone(spawn,
         inner.stop_all()
     left = {p for p, ident in hung_files.items() if same_file(p, ident)}
     assert left <= set(held()), f'the killed node left {sorted(left - set(held()))}'
-    assert peer.returncode == 0        # it stopped on SIGINT: the sweep came after
+    assert peer.returncode == 0, inner.output(peer)   # it stopped on SIGINT: the sweep came after
