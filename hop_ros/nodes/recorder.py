@@ -9,7 +9,9 @@ Like rosbag2, the recorder takes each topic with the QoS its writers offer, and 
 - Every writer gets a reader that matches its offer exactly: a durable writer that appears
   after a volatile one (so after a volatile subscription was made) gets a durable
   subscription of its own. Writers can then reach the recorder through two readers; each
-  message is recorded once, by its writer's GID and sequence number (rclpy's MessageInfo).
+  message is recorded once, by its writer's GID and sequence number (rclpy's MessageInfo;
+  Jazzy's rclpy gives no GID, there a sample is known by its source timestamp, sequence
+  number and bytes, among the last _Recent.SIZE of the topic).
 
 Readers are held by a hidden helper node that no executor spins: a timer of this node drains
 them (``take_message``, which gives MessageInfo; the EventsExecutor this node runs on cannot).
@@ -33,6 +35,7 @@ import os
 import signal
 import sys
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -46,7 +49,7 @@ from hop_ros.bag.errors import BagError
 from hop_ros.bag.recording import Recording, absolute_topic, receive_time_ns
 from hop_ros.bag.typesupport import import_message_type
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
-from hop_ros.interfaces import RECORDER, SUITE_TOPICS
+from hop_ros.interfaces import EVENT_QOS, RECORDER, SUITE_TOPICS
 from hop_ros.nodes.common import check_parameter_overrides, declare_string, descriptor
 
 QOS_HISTORIES = ('keep_all', 'keep_last')
@@ -113,6 +116,31 @@ class _Seen:
         return True
 
 
+class _Recent:
+    """The last SIZE samples of a topic, known by source timestamp, sequence number and a hash of
+    the bytes: what tells a sample delivered twice apart when the RMW gives no writer GID (Jazzy).
+
+    A duplicate is a writer's sample that one reader got live and the other as history, so
+    it comes within one writer history (EVENT_QOS's depth) of the first copy.
+    """
+
+    SIZE = 4 * EVENT_QOS.depth
+
+    def __init__(self) -> None:
+        self._keys: set = set()
+        self._order: deque = deque()
+
+    def add(self, key) -> bool:
+        """Record ``key``; False if it is among the recent ones."""
+        if key in self._keys:
+            return False
+        self._keys.add(key)
+        self._order.append(key)
+        if len(self._order) > self.SIZE:
+            self._keys.discard(self._order.popleft())
+        return True
+
+
 @dataclass
 class _Topic:
     name: str
@@ -120,6 +148,7 @@ class _Topic:
     msg_type: object = None
     readers: dict = field(default_factory=dict)    # (durable, reliable) -> Subscription
     seen: dict = field(default_factory=dict)       # writer gid -> _Seen
+    recent: _Recent = field(default_factory=_Recent)   # without GIDs
     ignored: bool = False
 
 
@@ -277,7 +306,7 @@ class Recorder(Node):
         write = self.writer.write
         try:
             for topic in self._topics.values():
-                name, seen = topic.name, topic.seen
+                name, seen, recent = topic.name, topic.seen, topic.recent
                 for reader in topic.readers.values():
                     take, msg_type = reader.handle.take_message, reader.msg_type
                     with reader.handle:
@@ -288,9 +317,13 @@ class Recorder(Node):
                             data, info = taken
                             gid = info.get('publisher_gid')
                             seq = info.get('publication_sequence_number')
-                            # An RMW that gives no GID or sequence number: nothing to match on.
-                            if gid and seq is not None and not _first_time(seen, gid, seq):
-                                continue
+                            if gid and seq is not None:
+                                if not _first_time(seen, gid, seq):
+                                    continue
+                            elif seq is not None:
+                                if not recent.add((info.get('source_timestamp'), seq, hash(data))):
+                                    continue
+                            # else an RMW that gives no sequence number: nothing to match on.
                             write(name, data, receive_time_ns(info))
         except OSError as exc:
             self._write_failed(exc)
