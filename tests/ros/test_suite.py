@@ -176,6 +176,21 @@ def test_ctrl_c_stops_every_process_and_writes_summary(spawn, tmp_path):
     assert set(summary['pids']) == {'simulator', 'actuator', 'activation_pattern', 'analysis'}
 
 
+def test_second_ctrl_c_during_a_composed_shutdown_is_no_traceback(spawn, tmp_path):
+    """Ctrl-C twice, as an impatient user does: still one clean stop, exit 130, no traceback."""
+    summary_file = tmp_path / 'summary.json'
+    proc = spawn(suite_cmd('--hops', '5000', '--composed', '--summary-json', str(summary_file),
+                           '--timeout', str(RUN_TIMEOUT)), name='suite', env=child_env(spawn.env))
+    assert wait_for_text(spawn, proc, '10/5000 apexes analysed', RUN_TIMEOUT), \
+        spawn.output(proc)
+    # Both arrive while the runner stops the container (the first starts that stop).
+    proc.send_signal(2)
+    proc.send_signal(2)
+    assert proc.wait(timeout=60) == 130, spawn.output(proc)
+    assert 'Traceback' not in spawn.output(proc)
+    assert json.loads(summary_file.read_text())['status'] == 'interrupted'
+
+
 def test_realtime_run_reports_its_deadlines(spawn, tmp_path):
     """Realtime, separate processes: the run ends with S and the loop's deadline accounting."""
     summary = run_suite(spawn, tmp_path, '--mode', 'realtime', '--hops', '24',
