@@ -38,7 +38,6 @@ class RunObserver:
         self.events: list[Event] = []
         self.pairs: list[list[float]] = []
         self.estimate: dict[str, float] | None = None
-        self.estimate_after_pairs = -1
         self.runs: dict[str, dict] = {}     # run_id -> latest description seen
         self.own_groups: set[int] = set()   # process groups of our children: whose runs are ours
         self._min_pairs, self._halfwidth = 0, 0.0
@@ -71,7 +70,6 @@ class RunObserver:
 
     def _on_map(self, msg) -> None:
         self.estimate = dict(zip(RETURN_MAP_FIELDS, (float(v) for v in msg.data)))
-        self.estimate_after_pairs = len(self.pairs)
 
     def _on_run_info(self, msg) -> None:
         from hop_ros.nodes import run_info
@@ -119,11 +117,21 @@ class RunObserver:
         and the simulator's final report received."""
         if self.outcome() is None or len(self.pairs) < hops:
             return False
-        due = windowed_fit(self._own_pairs, self._min_pairs, self._halfwidth) is not None
-        return not due or self.estimate_after_pairs >= len(self.pairs)
+        final = windowed_fit(self._own_pairs, self._min_pairs, self._halfwidth)
+        if final is None:
+            return True
+        # The analysis node fits the same events with the same code, so its estimate after the
+        # last pair is this one, bit for bit. Counting pairs received before it would not do:
+        # pairs and estimates are two topics, and an executor may deliver them in either order.
+        return self.estimate is not None and all(
+            _same(self.estimate[f], float(getattr(final, f))) for f in RETURN_MAP_FIELDS)
 
     def apex_count(self) -> int:
         return sum(1 for e in self.events if e.kind == 'apex')
+
+
+def _same(a: float, b: float) -> bool:
+    return a == b or (math.isnan(a) and math.isnan(b))
 
 
 def finite_or_none(x) -> float | None:
