@@ -86,7 +86,7 @@ class _Topic:
     history: deque = field(default_factory=deque)  # durable: (cdr bytes, log time ns)
     clients: set[int] = field(default_factory=set)  # Foxglove clients subscribed to it
     subscription: object = None
-    next_ns: int = 0                                # volatile: earliest next send (monotonic)
+    next_ns: int = 0                                # volatile: earliest next send (wall, ns)
     held: bytes | None = None                       # volatile: newest message not yet sent
 
 
@@ -235,21 +235,28 @@ class BridgeNode(Node):
         return on_message
 
     def _volatile_callback(self, entry: _Topic):
-        period, log, monotonic = self._period_ns, entry.channel.log, time.monotonic_ns
-
         def on_message(data: bytes) -> None:
-            now = monotonic()
-            if now >= entry.next_ns:
-                entry.next_ns = now + period
+            now = time.time_ns()
+            if self._due(entry, now):
                 entry.held = None
-                log(data)
+                self._send(entry, data, now)
             else:
                 entry.held = data
         return on_message
 
+    def _due(self, entry: _Topic, now: int) -> bool:
+        """Whether a volatile message may go out at wall time ``now``: one per period (a wall
+        clock that stepped back starts a new period)."""
+        return now >= entry.next_ns or now < entry.next_ns - self._period_ns
+
+    def _send(self, entry: _Topic, data: bytes, now: int) -> None:
+        # The frame's log time is the instant decimation decided on, on the same clock: frames
+        # a client sees are a period apart however late the SDK gets to them.
+        entry.next_ns = now + self._period_ns
+        entry.channel.log(data, log_time=now)
+
     def _flush(self) -> None:
         """Held volatile messages whose interval ended go out; subscriptions follow demand."""
-        now = time.monotonic_ns()
         with self._lock:
             volatile = [t for t in self._topics.values() if not t.durable]
             demand = {t.name: bool(t.clients) for t in volatile}
@@ -262,11 +269,10 @@ class BridgeNode(Node):
             elif not demand[entry.name] and entry.subscription is not None:
                 self.destroy_subscription(entry.subscription)
                 entry.subscription, entry.held = None, None
-            held = entry.held
-            if held is not None and now >= entry.next_ns:
+            held, now = entry.held, time.time_ns()
+            if held is not None and self._due(entry, now):
                 entry.held = None
-                entry.next_ns = now + self._period_ns
-                entry.channel.log(held)
+                self._send(entry, held, now)
 
     # -- clients (called from the SDK's threads) -------------------------------------------
 

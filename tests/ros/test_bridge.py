@@ -51,11 +51,20 @@ def _start_loop(procs: Processes, *bridge_args: str) -> int:
     return int(match.group(1))
 
 
-def _start_simulator(procs: Processes) -> subprocess.Popen:
-    # The bridge subscribes to hopper/state only once a client asks for it: waiting for it
-    # (by name) means the live client's subscription reached the graph before the run starts.
-    return procs.node('simulator', '-p', f'max_hops:={HOPS}', '-p',
-                      'wait_for_nodes:=[actuator, activation_pattern, analysis, bridge]')
+# A node of the test's own that lets the simulator step (it waits for it by name) once the
+# bridge subscribes to hopper/state. The bridge does that only when a client asks for the
+# channel, and the channel exists only once the simulator publishes: the simulator's own gate
+# counts the bridge's durable subscriptions, which are there from the start.
+GATE = 'bridge_state_gate'
+
+
+def _start_simulator(procs: Processes, *extra_wait: str) -> subprocess.Popen:
+    nodes = ', '.join(['actuator', 'activation_pattern', 'analysis', 'bridge', *extra_wait])
+    return procs.node('simulator', '-p', f'max_hops:={HOPS}', '-p', f'wait_for_nodes:=[{nodes}]')
+
+
+def _bridge_reads_state(node) -> bool:
+    return 'bridge' in {i.node_name for i in node.get_subscriptions_info_by_topic(STATE)}
 
 
 def _events(client: FoxgloveClient) -> list[tuple[str, float, int]]:
@@ -83,10 +92,13 @@ def watched_run(tmp_path_factory):
     """A finished run, its live client, a stalled client, and the still-running bridge."""
     procs = Processes(tmp_path_factory.mktemp('bridge_run'))
     clients = []
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=procs.domain)
+    gate = rclpy.create_node(GATE, context=context, start_parameter_services=False)
     try:
         port = _start_loop(procs, '-p', f'max_rate:={MAX_RATE}')
         url = f'ws://127.0.0.1:{port}'
-        sim = _start_simulator(procs)
+        sim = _start_simulator(procs, GATE)
         live, stalled = (FoxgloveClient.connect(url, WAIT) for _ in range(2))
         clients += [live, stalled]
         for client in (live, stalled):
@@ -96,12 +108,16 @@ def watched_run(tmp_path_factory):
         # The frozen viewer subscribes to everything, then never reads another frame.
         stalled.subscribe(*sorted({ch['topic'] for ch in stalled.channels.values()}))
         live.subscribe(STATE, EVENTS, PAIRS, MAP)
+        assert live.wait_for(lambda: _bridge_reads_state(gate), WAIT), procs.outputs()
+        gate.create_subscription(JointState, STATE, lambda _m: None, 1)   # the run starts
         assert sim.wait(WAIT) == 0, procs.outputs()
         steps = int(procs.wait_output('simulator', FINISHED, 1).group(1))
         # Everything the run published reaches the live client: every event (release + apexes),
-        # every pair, and the state of the last step the simulator published (held ones flush).
+        # every pair, the estimate after the last pair (no window: it fits all HOPS), and the
+        # state of the last step the simulator published (held ones flush).
         assert live.wait_for(lambda: len(live.of(EVENTS)) >= HOPS + 1
                              and len(live.of(PAIRS)) >= HOPS
+                             and _arrays(live, MAP)[-1:] and _arrays(live, MAP)[-1][0] == HOPS
                              and _last_state_ns(live) == (steps - 1) * 10**6, WAIT), \
             (len(live.messages), _events(live), procs.outputs())
         yield {'procs': procs, 'url': url, 'live': live, 'stalled': stalled, 'steps': steps,
@@ -110,6 +126,8 @@ def watched_run(tmp_path_factory):
         for client in clients:
             client.close()
         procs.stop_all()
+        gate.destroy_node()
+        context.try_shutdown()
 
 
 def test_client_negotiates_the_sdk_subprotocol_and_gets_ros2msg_cdr_channels(watched_run):
