@@ -9,9 +9,7 @@ Like rosbag2, the recorder takes each topic with the QoS its writers offer, and 
 - Every writer gets a reader that matches its offer exactly: a durable writer that appears
   after a volatile one (so after a volatile subscription was made) gets a durable
   subscription of its own. Writers can then reach the recorder through two readers; each
-  message is recorded once, by its writer's GID and sequence number (rclpy's MessageInfo;
-  Jazzy's rclpy gives no GID, there a sample is known by its source timestamp, sequence
-  number and bytes, among the last _Recent.SIZE of the topic).
+  message is recorded once (:mod:`hop_ros.bag.duplicates`).
 
 Readers are held by a hidden helper node that no executor spins: a timer of this node drains
 them (``take_message``, which gives MessageInfo; the EventsExecutor this node runs on cannot).
@@ -29,13 +27,11 @@ write half-way, and the bag is finished (last chunk, index, metadata.yaml) befor
 from __future__ import annotations
 
 import argparse
-import bisect
 import fnmatch
 import os
 import signal
 import sys
 import time
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -45,11 +41,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 
 from hop_ros.bag import metadata as md
+from hop_ros.bag.duplicates import Samples
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.recording import Recording, absolute_topic, receive_time_ns
 from hop_ros.bag.typesupport import import_message_type
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
-from hop_ros.interfaces import EVENT_QOS, RECORDER, SUITE_TOPICS
+from hop_ros.interfaces import RECORDER, SUITE_TOPICS
 from hop_ros.nodes.common import check_parameter_overrides, declare_string, descriptor
 
 QOS_HISTORIES = ('keep_all', 'keep_last')
@@ -72,83 +69,13 @@ def _check_topic(pattern: str, namespace: str) -> str:
     return topic
 
 
-class _Seen:
-    """Sequence numbers already recorded from one writer, as sorted [lo, hi] intervals.
-
-    Each reader delivers a writer's samples in order, so the set stays one interval per
-    reader-and-gap; old gaps are merged away beyond _MAX intervals (their samples are long
-    gone from any writer history that could replay them).
-    """
-
-    _MAX = 64
-
-    def __init__(self) -> None:
-        self.lo: list[int] = []
-        self.hi: list[int] = []
-
-    def add(self, seq: int) -> bool:
-        """Record ``seq``; False if it was recorded before."""
-        lo, hi = self.lo, self.hi
-        if hi and hi[-1] + 1 == seq:      # the common case: the next one
-            hi[-1] = seq
-            return True
-        i = bisect.bisect_right(lo, seq) - 1
-        if i >= 0 and seq <= hi[i]:
-            return False
-        if i >= 0 and hi[i] + 1 == seq:
-            hi[i] = seq
-        elif i + 1 < len(lo) and lo[i + 1] == seq + 1:
-            lo[i + 1] = seq
-            i += 1
-        else:
-            lo.insert(i + 1, seq)
-            hi.insert(i + 1, seq)
-            i += 1
-        if i + 1 < len(lo) and hi[i] + 1 >= lo[i + 1]:   # close a gap
-            hi[i] = hi.pop(i + 1)
-            lo.pop(i + 1)
-        if i > 0 and hi[i - 1] + 1 >= lo[i]:
-            hi[i - 1] = hi.pop(i)
-            lo.pop(i)
-        if len(lo) > self._MAX:
-            hi[0] = hi.pop(1)
-            lo.pop(1)
-        return True
-
-
-class _Recent:
-    """The last SIZE samples of a topic, known by source timestamp, sequence number and a hash of
-    the bytes: what tells a sample delivered twice apart when the RMW gives no writer GID (Jazzy).
-
-    A duplicate is a writer's sample that one reader got live and the other as history, so
-    it comes within one writer history (EVENT_QOS's depth) of the first copy.
-    """
-
-    SIZE = 4 * EVENT_QOS.depth
-
-    def __init__(self) -> None:
-        self._keys: set = set()
-        self._order: deque = deque()
-
-    def add(self, key) -> bool:
-        """Record ``key``; False if it is among the recent ones."""
-        if key in self._keys:
-            return False
-        self._keys.add(key)
-        self._order.append(key)
-        if len(self._order) > self.SIZE:
-            self._keys.discard(self._order.popleft())
-        return True
-
-
 @dataclass
 class _Topic:
     name: str
     type_name: str
     msg_type: object = None
     readers: dict = field(default_factory=dict)    # (durable, reliable) -> Subscription
-    seen: dict = field(default_factory=dict)       # writer gid -> _Seen
-    recent: _Recent = field(default_factory=_Recent)   # without GIDs
+    samples: Samples = field(default_factory=Samples)   # what was recorded, for duplicates
     ignored: bool = False
 
 
@@ -306,7 +233,7 @@ class Recorder(Node):
         write = self.writer.write
         try:
             for topic in self._topics.values():
-                name, seen, recent = topic.name, topic.seen, topic.recent
+                name, first_time = topic.name, topic.samples.first_time
                 for reader in topic.readers.values():
                     take, msg_type = reader.handle.take_message, reader.msg_type
                     with reader.handle:
@@ -315,15 +242,8 @@ class Recorder(Node):
                             if taken is None:
                                 break
                             data, info = taken
-                            gid = info.get('publisher_gid')
-                            seq = info.get('publication_sequence_number')
-                            if gid and seq is not None:
-                                if not _first_time(seen, gid, seq):
-                                    continue
-                            elif seq is not None:
-                                if not recent.add((info.get('source_timestamp'), seq, hash(data))):
-                                    continue
-                            # else an RMW that gives no sequence number: nothing to match on.
+                            if not first_time(data, info):
+                                continue
                             write(name, data, receive_time_ns(info))
         except OSError as exc:
             self._write_failed(exc)
@@ -380,15 +300,6 @@ class Recorder(Node):
             counts = ', '.join(f'{t}: {n}' for t, n in self.writer.counts().items())
             self.get_logger().info(f'closed {self.writer.path}: {self.writer.message_count} '
                                    f'messages ({counts or "no topics"})')
-
-
-def _first_time(seen: dict, gid: dict, seq: int) -> bool:
-    """Whether sample ``seq`` of writer ``gid`` is new to this topic (and note it)."""
-    key = gid['data']
-    writer = seen.get(key)
-    if writer is None:
-        writer = seen[key] = _Seen()
-    return writer.add(seq)
 
 
 def _never_called(_data) -> None:

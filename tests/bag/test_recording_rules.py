@@ -1,5 +1,5 @@
 """The rules every recording node shares (hop_ros.bag.recording) and the recorder's duplicate
-filter, without a ROS graph."""
+filter (hop_ros.bag.duplicates), without a ROS graph."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from std_msgs.msg import Float64
 from hop_ros.bag.reader import bag_topics, read_bag
 from hop_ros.bag.recording import Recording, absolute_topic, receive_time_ns
 from hop_ros.interfaces import APEX_TOPIC, EVENT_QOS, TOPIC_TYPES
-from hop_ros.nodes.recorder import _Seen
+from hop_ros.bag.duplicates import RecentSamples, Samples, WriterSeqs
 
 
 @pytest.mark.parametrize('name,namespace,expected', [
@@ -50,14 +50,14 @@ def test_a_node_recording_relative_names_gets_the_recorders_layout(tmp_path):
 def test_duplicate_filter_matches_a_set(monkeypatch):
     """Two readers deliver one writer's samples, each in order but interleaved: every sequence
     number is taken once. A seeded generator of such interleavings, checked against a set."""
-    monkeypatch.setattr(_Seen, '_MAX', 10**9)  # the cap is tested below
+    monkeypatch.setattr(WriterSeqs, 'MAX_INTERVALS', 10**9)  # the cap is tested below
     for trial in range(300):
         rng = random.Random(trial)
         n = rng.randint(1, 500)
         live = list(range(rng.randint(1, n), n + 1))            # a volatile reader: a suffix
         history = [s for s in range(1, n + 1) if rng.random() > 0.1]  # a durable one, with gaps
         streams = [iter(live), iter(history)]
-        seen, ref, out = _Seen(), set(), []
+        seen, ref, out = WriterSeqs(), set(), []
         while streams:
             stream = rng.choice(streams)
             seq = next(stream, None)
@@ -73,8 +73,40 @@ def test_duplicate_filter_matches_a_set(monkeypatch):
 
 
 def test_duplicate_filter_memory_is_bounded():
-    seen = _Seen()
+    seen = WriterSeqs()
     for seq in range(0, 100_000, 2):                           # every other sample lost
         assert seen.add(seq)
-    assert len(seen.lo) <= _Seen._MAX
+    assert len(seen.lo) <= WriterSeqs.MAX_INTERVALS
     assert not seen.add(99_998) and seen.add(100_001)
+
+
+def _info(seq, source, gid=None):
+    info = {'publication_sequence_number': seq, 'source_timestamp': source}
+    if gid is not None:
+        info['publisher_gid'] = {'data': gid}
+    return info
+
+
+def test_a_sample_through_two_readers_is_new_once_with_or_without_a_gid():
+    """Kilted's MessageInfo names the writer; Jazzy's does not: both take each sample once."""
+    for gid in (bytes(16), None):
+        samples = Samples()
+        assert samples.first_time(b'a', _info(1, 100, gid))
+        assert not samples.first_time(b'a', _info(1, 100, gid))    # the second reader's copy
+        assert samples.first_time(b'b', _info(2, 200, gid))
+
+
+def test_without_a_gid_two_writers_with_the_same_numbers_are_both_kept():
+    samples = Samples()
+    assert samples.first_time(b'x', _info(1, 100))
+    assert samples.first_time(b'x', _info(1, 101))      # another writer, a ns later
+    assert samples.first_time(b'y', _info(1, 100))      # another writer, other bytes
+
+
+def test_without_a_gid_the_memory_is_bounded():
+    recent = RecentSamples()
+    for i in range(RecentSamples.SIZE + 10):
+        assert recent.add(i)
+    assert not recent.add(RecentSamples.SIZE + 9)
+    assert recent.add(0)                                # forgotten: beyond SIZE ago
+    assert len(recent._keys) == RecentSamples.SIZE
