@@ -97,7 +97,10 @@ def _cmd_analyze(args) -> int:
                             grid_step=pat.grid_step)
     if args.trigger == 'clock':
         return _analyze_clock(args, pat, fl, fv, timing, params)
-    bar = _StageBar(True if args.progress else None)
+    from hop_ros.model.analysis import ANALYSIS_STAGES
+    from hop_ros.model.progress import StageBar
+
+    bar = StageBar(ANALYSIS_STAGES, 'analyze', True if args.progress else None)
     try:
         result = analyze_pattern(fl, fv, pat.genes, release, params, grid_step=pat.grid_step,
                                  control_period=args.control_period, timing=timing,
@@ -158,48 +161,6 @@ def _analyze_clock(args, pat, fl, fv, timing, params) -> int:
     if args.json:
         _write_or_print(d, args.json)
     return 0
-
-
-class _StageBar:
-    """analyze_pattern's progress as one bar on stderr: the stage, and how far it is.
-
-    enabled=None: only on an interactive terminal (quiet in logs and pipes); True: always.
-    """
-
-    def __init__(self, enabled: bool | None) -> None:
-        from hop_ros.model.analysis import ANALYSIS_STAGES
-
-        self._stages = ANALYSIS_STAGES
-        self._bar = None
-        self._shown = (None, -1.0)
-        if enabled is False:
-            return
-        try:
-            from tqdm import tqdm
-        except ImportError:  # the bar is a convenience, never a reason to fail
-            return
-        self._bar = tqdm(total=len(ANALYSIS_STAGES), desc='analyze', file=sys.stderr,
-                         leave=False, disable=None if enabled is None else False,
-                         dynamic_ncols=True, bar_format='{desc} {bar}')
-
-    def report(self, stage: str, done: int, total: int) -> None:
-        import time
-
-        if self._bar is None:
-            return
-        now = time.monotonic()
-        last_stage, last_time = self._shown
-        if stage == last_stage and now - last_time < 0.2:
-            return
-        self._shown = (stage, now)
-        self._bar.n = self._stages.index(stage)
-        self._bar.set_description_str(f'analyze: {stage}' + (f' {done}/{total}' if total > 1
-                                                            else ''), refresh=False)
-        self._bar.refresh()
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
 
 
 def _cmd_reproduce(args) -> int:

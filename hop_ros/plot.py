@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ from hop_ros.interfaces import (ACTIVATION_STAMPED_TOPIC, APEX_EVENT, EVENT_TOPI
                                 RELEASE_EVENT, RETURN_MAP_FIELDS, RETURN_MAP_TOPIC, STATE_TOPIC)
 from hop_ros.model.analysis import ReturnMapEstimate
 from hop_ros.model.apex_pairs import FIT_HALFWIDTH, MIN_PAIRS, ApexPairs, windowed_fit
+from hop_ros.model.progress import bar as progress_bar
 
 FORMATS = ('.png', '.svg', '.pdf')
 _NS = 1e-9
@@ -88,7 +88,7 @@ def read_run(bag, *, traces: bool = True, progress: bool | None = None) -> RunDa
     for name in ('height', 'ground force', 'muscle force', 'activation'):
         data.traces[name] = Trace()
     activation_from_force = traces and FORCES in present
-    bar = _progress(total, f'reading {Path(bag).name}', progress)
+    bar = progress_bar(total, f'reading {Path(bag).name}', progress, unit='msg', unit_scale=True)
     try:
         for i, m in enumerate(read_bag(bag, topics=wanted)):
             if bar is not None and i and i % 1000 == 0:
@@ -126,15 +126,6 @@ def read_run(bag, *, traces: bool = True, progress: bool | None = None) -> RunDa
         raise BagError(f'{bag}: no apex/release events and no states in {", ".join(wanted)}: '
                        'nothing to plot')
     return data
-
-
-def _progress(total: int, desc: str, enabled: bool | None):
-    if enabled is False or total == 0:
-        return None
-    from tqdm import tqdm
-    # enabled=None: only on an interactive terminal.
-    return tqdm(total=total, desc=desc, unit='msg', unit_scale=True, file=sys.stderr,
-                leave=False, disable=None if enabled is None else False, dynamic_ncols=True)
 
 
 def fit(pairs: Iterable[tuple[float, float, bool]], halfwidth: float = FIT_HALFWIDTH,

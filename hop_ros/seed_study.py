@@ -22,6 +22,7 @@ from hop_ros.model.analysis import analyze_pattern
 from hop_ros.model.ga import optimize_pattern_runs
 from hop_ros.model.muscle import LAWS
 from hop_ros.model.params import Params
+from hop_ros.model.progress import bar as progress_bar
 
 MODELS = [(fl, fv) for fl in LAWS for fv in LAWS]
 SIX = [(fl, fv) for fl, fv in MODELS if fv != 'constant']
@@ -66,7 +67,7 @@ def run_seed_study(seeds: int | list[int], params: Params | None = None,
     """GA + analysis for every seed (0 ... seeds-1, or the given list) and model."""
     seed_list = list(range(seeds)) if isinstance(seeds, int) else [int(s) for s in seeds]
     study = SeedStudy(seeds=seed_list)
-    bar = _bar(len(seed_list) * len(models), progress)
+    bar = progress_bar(len(seed_list) * len(models), 'seed study', progress)
     for fl, fv in models:
         k = model_key(fl, fv)
         for name in ('S', 'yfix', 'P', 'f', 'stable'):
@@ -115,16 +116,6 @@ def table3_per_seed(study: SeedStudy, params: Params | None = None) -> dict:
             cell['yfix'].append(v['yfix'])
             cell['stable'].append(v['stable'])
     return out
-
-
-def _bar(total: int, enabled: bool | None):
-    if enabled is False:
-        return None
-    import sys
-
-    from tqdm import tqdm
-    return tqdm(total=total, desc='seed study', file=sys.stderr, leave=False,
-                disable=None if enabled is None else False, dynamic_ncols=True)
 
 
 def ranges(study: SeedStudy) -> dict:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ from hop_ros.model.activation import Pattern, load_pattern
 from hop_ros.model.analysis import analyze_pattern
 from hop_ros.model.errors import ModelInputError
 from hop_ros.model.params import Params
+from hop_ros.model.progress import bar as progress_bar
 from hop_ros.paths import pattern_path
 
 # The Table 1 values a sweep may vary (Params field names); 'µ' is accepted for mu.
@@ -97,7 +97,7 @@ def sweep(fl: str, fv: str, param: str, values, *, reoptimize: bool = False,
     tasks = [(fl, fv, param, v, base, pattern, reoptimize, seed, repetitions) for v in values]
     jobs = min(len(tasks), jobs or os.cpu_count() or 1)
     rows: list[dict | None] = [None] * len(tasks)
-    bar = _bar(len(tasks), f'sweep M[{fl},{fv}] {param}', progress)
+    bar = progress_bar(len(tasks), f'sweep M[{fl},{fv}] {param}', progress)
     if jobs <= 1:
         for i, t in enumerate(tasks):
             rows[i] = _point(t)
@@ -117,14 +117,6 @@ def sweep(fl: str, fv: str, param: str, values, *, reoptimize: bool = False,
     source = 'GA per value' if reoptimize else str(pattern.provenance.get('source', '')) or \
         f'committed pattern of M[{pattern.fl},{pattern.fv}]'
     return SweepResult(fl, fv, param, reoptimize, rows, source)
-
-
-def _bar(total: int, desc: str, enabled: bool | None):
-    if enabled is False:
-        return None
-    from tqdm import tqdm
-    return tqdm(total=total, desc=desc, file=sys.stderr, leave=False,
-                disable=None if enabled is None else False, dynamic_ncols=True)
 
 
 def format_sweep(result: SweepResult) -> str:

@@ -16,7 +16,6 @@ the pattern the paper shows in its Figure 3.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,6 +26,7 @@ from hop_ros.model.batch import simulate_cycles
 from hop_ros.model.errors import ModelInputError
 from hop_ros.model.muscle import model_codes
 from hop_ros.model.params import Params
+from hop_ros.model.progress import bar as progress_bar
 
 Y0_INITIAL = 1.05
 # Descendants' release heights are kept where the model is defined and the map is searched.
@@ -101,7 +101,7 @@ def optimize(fl: str, fv: str, seed: int | None = 0, params: Params | None = Non
     history = np.empty(cfg.generations)
     history_T = np.empty(cfg.generations)
     history_y1 = np.empty(cfg.generations)
-    bar = _progress(cfg.generations, f'M[{fl},{fv}] seed {seed}', progress)
+    bar = progress_bar(cfg.generations, f'M[{fl},{fv}] seed {seed}', progress)
     for gen in range(cfg.generations):
         res = simulate_cycles(fl, fv, genes, y0, params, grid_step=cfg.grid_step)
         fit = _fitness(res, params)
@@ -137,18 +137,6 @@ def optimize(fl: str, fv: str, seed: int | None = 0, params: Params | None = Non
     return GAResult(genes=genes[best].copy(), y0=float(y0[best]), y1=float(res.y1[best]),
                     T=float(res.T[best]), fitness=float(fit[best]), history=history, seed=seed,
                     config=cfg, history_T=history_T, history_y1=history_y1)
-
-
-def _progress(total: int, desc: str, enabled: bool | None):
-    if enabled is False:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # the bar is a convenience, never a reason to fail
-        return None
-    # enabled=None: a bar only on an interactive terminal (quiet in CI logs).
-    return tqdm(total=total, desc=desc, file=sys.stderr, leave=False,
-                disable=None if enabled is None else False, dynamic_ncols=True)
 
 
 def hold_unconstrained(fl: str, fv: str, genes, y0: float, params: Params | None = None,
