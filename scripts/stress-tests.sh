@@ -13,7 +13,11 @@ case "$rounds" in ''|*[!0-9]*) echo "stress-tests: ROUNDS=$rounds: expected a wh
 # One busy core for as long as the rounds take, at most two hours; ended by PID on any exit.
 timeout -k 5 7200 "$root/.venv/bin/python" -c 'while True: pass' &
 hog=$!
-trap 'kill "$hog" 2>/dev/null; wait "$hog" 2>/dev/null' EXIT INT TERM
+log=
+trap 'kill "$hog" 2>/dev/null; wait "$hog" 2>/dev/null; rm -f "$log"' EXIT
+# Ctrl-C or a TERM ends every round, not only the one running (pytest stops its processes).
+trap 'exit 130' INT
+trap 'exit 143' TERM
 
 total_failed=0
 for round in $(seq 1 "$rounds"); do
@@ -24,6 +28,11 @@ for round in $(seq 1 "$rounds"); do
   echo "round $round: ${passed:-0} passed, ${failed:-0} failed"
   if [ "${failed:-0}" -gt 0 ]; then
     grep -E '^(FAILED|ERROR) ' "$log" | sed 's/^/  /'
+    # The whole output of a failed round stays, for what the one-line summary cannot say.
+    mkdir -p out
+    kept="out/stress-round-$round-$(date +%Y%m%d-%H%M%S).log"
+    cp "$log" "$kept"
+    echo "  output: $kept"
     total_failed=$((total_failed + failed))
   fi
   rm -f "$log"
