@@ -89,14 +89,17 @@ def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: f
 
 
 def stop_all(procs: Sequence[subprocess.Popen], sigint_timeout: float = 5.0,
-             sigterm_timeout: float = 3.0, kill_timeout: float = 3.0) -> list[int | None]:
+             sigterm_timeout: float = 3.0, kill_timeout: float = 3.0,
+             first: int = signal.SIGINT) -> list[int | None]:
     """:func:`stop` for several processes at once: each step signals every group that is left
     (in the given order), then waits for all of them, so stopping N takes as long as the slowest
-    one, not the sum."""
+    one, not the sum. ``first=signal.SIGTERM`` skips SIGINT: for processes that may still be
+    starting, which SIGINT would interrupt with a KeyboardInterrupt traceback mid-import."""
     left = list(procs)
     held: dict[str, tuple[int, int]] = {}
-    for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
-                         (signal.SIGKILL, kill_timeout)):
+    steps = ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
+             (signal.SIGKILL, kill_timeout))
+    for sig, timeout in steps[[s for s, _ in steps].index(first):]:
         if sig != signal.SIGINT:
             # After death nothing tells whose files they were: look while they still hold them.
             for proc in left:

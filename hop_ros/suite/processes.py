@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -128,11 +129,13 @@ class Children:
     def pids(self) -> dict[str, int]:
         return {c.name: c.proc.pid for c in self.children}
 
-    def stop_all(self) -> dict[str, int | None]:
-        """Signal every child (the simulator first), then wait for all of them together."""
+    def stop_all(self, starting: bool = False) -> dict[str, int | None]:
+        """Signal every child (the simulator first), then wait for all of them together.
+        ``starting``: they may not be up yet, so SIGTERM, not SIGINT (rosenv.stop_all)."""
         order = {name: i for i, name in enumerate(STOP_ORDER + (COMPOSED,))}
         children = sorted(self.children, key=lambda c: order.get(c.name, 0))
-        codes = rosenv.stop_all([c.proc for c in children])
+        codes = rosenv.stop_all([c.proc for c in children],
+                                first=signal.SIGTERM if starting else signal.SIGINT)
         for child in children:
             if child.proc.stdin is not None:
                 child.proc.stdin.close()

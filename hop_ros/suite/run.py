@@ -94,6 +94,7 @@ class SuiteRun:
         launcher = COMPOSED if cfg.composed else 'ros2 run' if self.use_ros2 else 'python -m'
         self.summary = summary = base_summary(cfg, self.domain, launcher)
         self.children = Children(self.env, cfg.log_dir)
+        self._stop_starting = False
         observer, executor = self.observer, self.executor
         observer.expect_fit(cfg.min_pairs, cfg.fit_halfwidth)
         workdir = Path(tempfile.mkdtemp(prefix='hop_suite_'))
@@ -111,7 +112,7 @@ class SuiteRun:
                 status, reason = self._wait()
         finally:
             summary['pids'] = self.children.pids()
-            summary['exit_codes'] = self.children.stop_all()
+            summary['exit_codes'] = self.children.stop_all(starting=self._stop_starting)
             # What the nodes published until they stopped (the last pairs may be in flight).
             executor.spin_once(timeout_sec=0.0)
             fill_results(summary, observer, cfg.control_period)
@@ -167,7 +168,9 @@ class SuiteRun:
                 return EXIT_OK, 'done'
             other = observer.other_run()
             if other is not None:
-                # Found late (discovery under load): the older run keeps the domain.
+                # Found late (discovery under load): the older run keeps the domain, and ours
+                # are stopped while some may still be starting.
+                self._stop_starting = True
                 return self._domain_taken(other)
             outcome = observer.outcome()
             code = outcome['result'].get('exit_status') if outcome is not None else 0
