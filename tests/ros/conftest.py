@@ -74,7 +74,9 @@ class Observer(Node):
         self.create_subscription(Float64, APEX_TOPIC, lambda m: self.apexes.append(m.data),
                                  profile(EVENT_QOS))
         self.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
-        self.create_subscription(JointState, FORCE_TOPIC, self._on_force, profile(COMMAND_QOS))
+        # Volatile: a check of the forces must wait until this has matched the actuator.
+        self.force_sub = self.create_subscription(JointState, FORCE_TOPIC, self._on_force,
+                                                  profile(COMMAND_QOS))
         if states:
             self.create_subscription(JointState, STATE_TOPIC, self._on_state, profile(STATE_QOS))
 

@@ -72,6 +72,9 @@ def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, spawn, obse
     pattern = pattern_file('hill', 'hill')
     act = node_proc('actuator', '-p', 'activation_source:=stamped')
     pat = node_proc('activation_pattern', '-p', f'pattern_file:={pattern}')
+    # The forces are checked below: this listener has matched the actuator before a step.
+    assert spin_until(executor, lambda: obs.force_sub.get_publisher_count() >= 1
+                      or act.poll() is not None)
     sim = node_proc('simulator', '-p', 'release_height:=1.1', '-p', f'max_hops:={N_HOPS}',
                     '-p', 'wait_for_nodes:=[actuator, activation_pattern]')
     assert spin_until(executor, lambda: len(obs.apexes) >= N_HOPS or sim.poll() is not None)
