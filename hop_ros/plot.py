@@ -88,6 +88,10 @@ def read_run(bag, *, traces: bool = True, progress: bool | None = None) -> RunDa
     for name in ('height', 'ground force', 'muscle force', 'activation'):
         data.traces[name] = Trace()
     activation_from_force = traces and FORCES in present
+    # Events in the order of their stamps, the estimate published last: a durable sample that a
+    # late-matched recorder got by repair is logged after newer ones (docs/bags.md).
+    events: list[tuple[int, float, str, float]] = []   # (stamp ns, stamp s, kind, height)
+    estimate_time = None
     bar = progress_bar(total, f'reading {Path(bag).name}', progress, unit='msg', unit_scale=True)
     try:
         for i, m in enumerate(read_bag(bag, topics=wanted)):
@@ -95,18 +99,12 @@ def read_run(bag, *, traces: bool = True, progress: bool | None = None) -> RunDa
                 bar.update(1000)
             msg = m.decode()
             if m.topic == EVENTS:
-                kind, height, t = msg.name[0] if len(msg.name) else '', _first(msg.position), \
-                    _stamp_s(msg)
-                if kind == APEX_EVENT:
-                    data.apexes.append((t, height))
-                elif kind == RELEASE_EVENT:
-                    data.releases.append((t, height))
-                if kind in (APEX_EVENT, RELEASE_EVENT) and math.isfinite(height):
-                    pair = pairing.add(kind, height, _stamp_ns(msg))
-                    if pair is not None:
-                        data.pairs.append(pair)
+                events.append((_stamp_ns(msg), _stamp_s(msg),
+                               msg.name[0] if len(msg.name) else '', _first(msg.position)))
             elif m.topic == ESTIMATES:
-                if len(msg.data) == len(RETURN_MAP_FIELDS):
+                if len(msg.data) == len(RETURN_MAP_FIELDS) and (
+                        estimate_time is None or m.publish_time_ns >= estimate_time):
+                    estimate_time = m.publish_time_ns
                     data.live_estimate = dict(zip(RETURN_MAP_FIELDS, map(float, msg.data)))
             elif m.topic == STATES:
                 t = _stamp_s(msg)
@@ -121,6 +119,15 @@ def read_run(bag, *, traces: bool = True, progress: bool | None = None) -> RunDa
     finally:
         if bar is not None:
             bar.close()
+    for stamp, t, kind, height in sorted(events, key=lambda e: e[0]):
+        if kind == APEX_EVENT:
+            data.apexes.append((t, height))
+        elif kind == RELEASE_EVENT:
+            data.releases.append((t, height))
+        if kind in (APEX_EVENT, RELEASE_EVENT) and math.isfinite(height):
+            pair = pairing.add(kind, height, stamp)
+            if pair is not None:
+                data.pairs.append(pair)
     data.traces = {k: v for k, v in data.traces.items() if v.t}
     if not (data.apexes or data.releases or data.traces):
         raise BagError(f'{bag}: no apex/release events and no states in {", ".join(wanted)}: '

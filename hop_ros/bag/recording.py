@@ -47,6 +47,14 @@ def receive_time_ns(message_info: Mapping[str, Any] | None = None) -> int:
     return time.time_ns()
 
 
+def send_time_ns(message_info: Mapping[str, Any] | None) -> int | None:
+    """The writer's send time (DDS source timestamp) of a received message, if DDS gave one:
+    rosbag2's publish time. A sample repaired after a late match is received after newer ones;
+    this keeps the order it was published in."""
+    stamp = message_info.get('source_timestamp') if message_info else None
+    return int(stamp) if stamp else None
+
+
 class Recording:
     """A bag being recorded by a node: topics by their graph names, messages as received bytes.
 

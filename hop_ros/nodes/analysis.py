@@ -52,6 +52,7 @@ class AnalysisNode(Node):
             'locally linear, and S is its slope at the fixed point (0 = use every pair).')
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._bag = None
+        self._raw_subscriptions = []
         # Before the bag exists: a misspelt parameter must not leave an empty bag behind.
         check_parameter_overrides(self)
 
@@ -75,9 +76,10 @@ class AnalysisNode(Node):
             # long time, and a SIGKILL would lose it.
             self.create_timer(BAG_POLL_PERIOD, self._bag.poll)
             # Raw subscriptions: the bag gets the exact CDR bytes that were on the wire.
-            self.create_subscription(Float64, APEX_TOPIC, self._on_raw_apex, events, raw=True)
-            self.create_subscription(JointState, EVENT_TOPIC, self._on_raw_event, events,
-                                     raw=True)
+            self._raw_subscriptions = [
+                (self.create_subscription(msg_type, topic, callback, events, raw=True), callback)
+                for msg_type, topic, callback in ((Float64, APEX_TOPIC, self._on_raw_apex),
+                                                  (JointState, EVENT_TOPIC, self._on_raw_event))]
             self.get_logger().info(f'recording {APEX_TOPIC} and {EVENT_TOPIC} to '
                                    f'{self._output}')
         else:
@@ -109,6 +111,14 @@ class AnalysisNode(Node):
     def _on_raw_event(self, data: bytes) -> None:
         self._record(EVENT_TOPIC, data)
         self._on_event(deserialize_message(bytes(data), JointState))
+
+    def _take_delivered(self) -> None:
+        """What DDS delivered but no callback has run for yet goes into the bag (and the pairs)
+        before it closes: a stop signal ends the spin with such messages still queued."""
+        for sub, callback in self._raw_subscriptions:
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    callback(taken[0])
 
     # --- pairs and fit ---------------------------------------------------------------------
     def _on_event(self, msg: JointState) -> None:
@@ -148,6 +158,8 @@ class AnalysisNode(Node):
         super().destroy_node()
 
     def close_bag(self) -> None:
+        if self._bag is not None:
+            self._take_delivered()
         bag, self._bag = self._bag, None
         if bag is not None:
             bag.close()

@@ -262,11 +262,11 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
             if done is not None:
                 done.add_done_callback(lambda _f, n=node: _on_done(n, ended, end_when_done))
         spin_until_stopped(executor, ended)
-        if ended.done():
-            # The run ended by itself: let the last events reach every reader before the
-            # process (and with it the reliable writers' resend buffers) goes away.
-            for node in nodes:
-                flush(node)
+        # Let what was published reach every reader before the process (and with it the
+        # reliable writers' resend buffers) goes away: everything when the run ended by itself;
+        # after a stop signal the durable events (a reader matched late gets those by repair).
+        for node in nodes:
+            flush(node, durable_only=not ended.done())
         for node in nodes:
             finish = getattr(node, 'finish_run', None)
             if finish is not None:
@@ -326,13 +326,17 @@ def exit_with_parent() -> None:
     threading.Thread(target=watch, name='exit_with_parent', daemon=True).start()
 
 
-def flush(node, timeout: float = 2.0) -> None:
-    """Wait (bounded) until every reader has acknowledged what ``node`` published."""
+def flush(node, timeout: float = 2.0, durable_only: bool = False) -> None:
+    """Wait (bounded) until every reader has acknowledged what ``node`` published (with
+    ``durable_only``: on its transient-local topics)."""
     import time
 
     from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy
     end = time.monotonic() + timeout
     for publisher in node.publishers:
+        if durable_only and publisher.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+            continue
         left = end - time.monotonic()
         if left <= 0:
             break

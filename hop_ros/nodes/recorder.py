@@ -14,7 +14,8 @@ Like rosbag2, the recorder takes each topic with the QoS its writers offer, and 
 Readers are held by a hidden helper node that no executor spins: a timer of this node drains
 them (``take_message``, which gives MessageInfo; the EventsExecutor this node runs on cannot).
 The CDR bytes are written as received, never deserialized, through
-:class:`hop_ros.bag.recording.Recording` (absolute topic names, DDS reception time as log time).
+:class:`hop_ros.bag.recording.Recording` (absolute topic names; as rosbag2 records them, the DDS
+reception time as log time and the writer's send time as publish time).
 
 SIGINT/SIGTERM only set a flag (our own handlers, not rclpy's): a signal never interrupts a
 write half-way, and the bag is finished (last chunk, index, metadata.yaml) before exit.
@@ -43,7 +44,7 @@ from rclpy.task import Future
 from hop_ros.bag import metadata as md
 from hop_ros.bag.duplicates import Samples
 from hop_ros.bag.errors import BagError
-from hop_ros.bag.recording import Recording, absolute_topic, receive_time_ns
+from hop_ros.bag.recording import Recording, absolute_topic, receive_time_ns, send_time_ns
 from hop_ros.bag.typesupport import import_message_type
 from hop_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from hop_ros.interfaces import RECORDER, SUITE_TOPICS
@@ -244,7 +245,7 @@ class Recorder(Node):
                             data, info = taken
                             if not first_time(data, info):
                                 continue
-                            write(name, data, receive_time_ns(info))
+                            write(name, data, receive_time_ns(info), send_time_ns(info))
         except OSError as exc:
             self._write_failed(exc)
 

@@ -6,6 +6,7 @@ import signal
 import sys
 import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -60,6 +61,7 @@ def test_record_live_round_trip(spawn, child_env, ros_context, tmp_path, sig, co
     pubs = _publishers(node)
     _wait_matched(pubs, proc, spawn)
     sent = {t: [] for t in TOPICS}
+    before_ns = time.time_ns()
     for i in range(3000):
         for topic, (_, make) in TOPICS.items():
             if topic != '/hopper/state' and i % 10:
@@ -71,6 +73,7 @@ def test_record_live_round_trip(spawn, child_env, ros_context, tmp_path, sig, co
             time.sleep(0.01)  # a publisher that pauses now and then, like a real one
     for pub in pubs.values():
         assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+    after_ns = time.time_ns()
     proc.send_signal(sig)
     assert proc.wait(timeout=20) == 0, spawn.output(proc)
     got = {t: [] for t in TOPICS}
@@ -79,8 +82,12 @@ def test_record_live_round_trip(spawn, child_env, ros_context, tmp_path, sig, co
         got[m.topic].append(m.data)
         if m.topic == '/hopper/state' and len(decoded_positions) < 5:
             decoded_positions.append(list(m.decode().position))
-            assert m.publish_time_ns == m.decode().header.stamp.nanosec + \
-                m.decode().header.stamp.sec * 10**9
+    publish, log = (np.array([getattr(m, f) for m in read_bag(out)])
+                    for f in ('publish_time_ns', 'log_time_ns'))
+    # As rosbag2 records them: publish time is the writer's send time (this test's publish
+    # calls), log time the reception; a message is received after it was sent.
+    assert before_ns <= publish.min() and publish.max() <= after_ns
+    assert np.all(publish <= log)
     assert _decoded(got) == _decoded(sent)               # every message, equal
     assert decoded_positions[0] == list(TOPICS['/hopper/state'][1](0).position)
     meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']

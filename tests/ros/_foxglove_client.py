@@ -9,6 +9,7 @@ little endian) into (topic, log time, payload bytes).
 from __future__ import annotations
 
 import json
+import re
 import struct
 import time
 from dataclasses import dataclass, field
@@ -20,6 +21,11 @@ from websockets.sync.client import ClientConnection, connect
 APP_SUBPROTOCOLS = ('foxglove.sdk.v1', 'foxglove.websocket.v1')
 MESSAGE_DATA = 0x01
 _HEADER = struct.Struct('<BIQ')
+# foxglove-sdk sends a client a channel's advertise before it registers the channel for that
+# client (ConnectedClient::advertise_channels: send, then insert), so a subscribe sent the
+# instant the advertise arrives can be refused with this status. The channel is still
+# advertised, so the client subscribes again, as it would after any refused subscription.
+_UNKNOWN_CHANNEL = re.compile(r'Unknown channel ID: (\d+)')
 
 
 @dataclass
@@ -38,6 +44,7 @@ class FoxgloveClient:
     subscriptions: dict[int, int] = field(default_factory=dict)    # subscription id -> channel
     messages: list[Received] = field(default_factory=list)
     texts: list[dict] = field(default_factory=list)
+    resubscribed: int = 0     # subscriptions sent again after the SDK's advertise race
 
     @classmethod
     def connect(cls, url: str, timeout: float, subprotocols=APP_SUBPROTOCOLS) -> 'FoxgloveClient':
@@ -91,6 +98,12 @@ class FoxgloveClient:
         elif msg['op'] == 'unadvertise':
             for cid in msg['channelIds']:
                 self.channels.pop(cid, None)
+        elif msg['op'] == 'status':
+            refused = _UNKNOWN_CHANNEL.fullmatch(msg.get('message', ''))
+            if refused and int(refused.group(1)) in self.channels:
+                self._send_subscribe([sub for sub, cid in self.subscriptions.items()
+                                      if cid == int(refused.group(1))])
+                self.resubscribed += 1
         return True
 
     def wait_for(self, predicate, timeout: float) -> bool:
@@ -114,8 +127,12 @@ class FoxgloveClient:
                                f'{sorted(c["topic"] for c in self.channels.values())})')
             sub_id = len(self.subscriptions) + 1
             self.subscriptions[sub_id] = channel['id']
-            subs.append({'id': sub_id, 'channelId': channel['id']})
-        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+            subs.append(sub_id)
+        self._send_subscribe(subs)
+
+    def _send_subscribe(self, sub_ids: list[int]) -> None:
+        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+            {'id': sub, 'channelId': self.subscriptions[sub]} for sub in sub_ids]}))
 
     def of(self, topic: str) -> list[Received]:
         return [m for m in self.messages if m.topic == topic]

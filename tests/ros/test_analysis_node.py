@@ -15,8 +15,10 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
+from rclpy.duration import Duration  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
 
@@ -172,8 +174,6 @@ def _read_bag(path):
 
 
 def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_path):
-    from rclpy.serialization import deserialize_message
-
     bag = tmp_path / 'apexes'
     proc = spawn([sys.executable, '-m', 'hop_ros.nodes.analysis', '--ros-args',
                   '-p', f'output:={bag}', '-p', 'min_pairs:=3', '-p', 'compression:=zstd',
@@ -192,6 +192,10 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
         assert spin_until(executor, lambda: len(obs.pairs) >= len(want)
                           and len(obs.maps) >= len(want) - FIRST_MAP + 1, WAIT), spawn.output(proc)
         live_map = obs.maps[-1]
+        # The pairs prove the events arrived; the apexes go by their own writer, which the
+        # analysis node may have matched later: stop it only once it holds every sample.
+        for pub in (obs.events, obs.apex):
+            assert pub.wait_for_all_acked(Duration(seconds=WAIT)), spawn.output(proc)
     finally:
         executor.remove_node(obs.node)
     proc.send_signal(signal.SIGINT)
@@ -236,3 +240,31 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
         replayed.destroy_node()
         obs2.node.destroy_node()
         obs.node.destroy_node()
+
+
+def test_a_stop_writes_what_was_delivered_but_not_yet_handled(ros_context, tmp_path):
+    """Messages DDS delivered before the stop, with no callback run for them yet (the executor
+    never spun here), still reach the bag when the node closes it."""
+    bag = tmp_path / 'undelivered'
+    analysis = AnalysisNode(context=ros_context, parameter_overrides=[
+        Parameter('output', value=str(bag))])
+    obs = Observer(ros_context)
+    try:
+        # The graph is read without spinning the analysis node, so no callback runs for it.
+        executor = SingleThreadedExecutor(context=ros_context)
+        executor.add_node(obs.node)
+        assert spin_until(executor, lambda: obs.events.get_subscription_count() >= 1
+                          and obs.apex.get_subscription_count() >= 1, WAIT)
+        events = event_script()
+        obs.play(events, executor)
+        for pub in (obs.events, obs.apex):
+            assert pub.wait_for_all_acked(Duration(seconds=WAIT))
+        executor.shutdown()
+    finally:
+        analysis.destroy_node()
+        obs.node.destroy_node()
+    recorded = _read_bag(bag)
+    apexes = [deserialize_message(d, Float64).data for t, d, _ in recorded
+              if t == '/' + APEX_TOPIC]
+    assert apexes == [h for k, h, _ in events if k == 'apex']
+    assert sum(1 for t, _, _ in recorded if t == '/' + EVENT_TOPIC) == len(events)

@@ -105,10 +105,13 @@ def watched_run(tmp_path_factory):
             assert client.wait_for(lambda c=client: all(
                 c.topic_channel(t) for t in (STATE, EVENTS, PAIRS, MAP)), WAIT), \
                 (sorted(ch['topic'] for ch in client.channels.values()), procs.outputs())
-        # The frozen viewer subscribes to everything, then never reads another frame.
+        # The frozen viewer subscribes to everything and reads frames (a refused subscription
+        # is sent again, see _foxglove_client) until the bridge reads hopper/state for it, the
+        # only subscriber so far; then it never reads another frame.
         stalled.subscribe(*sorted({ch['topic'] for ch in stalled.channels.values()}))
+        assert stalled.wait_for(lambda: _bridge_reads_state(gate), WAIT), \
+            (stalled.texts[-3:], procs.outputs())
         live.subscribe(STATE, EVENTS, PAIRS, MAP)
-        assert live.wait_for(lambda: _bridge_reads_state(gate), WAIT), procs.outputs()
         gate.create_subscription(JointState, STATE, lambda _m: None, 1)   # the run starts
         assert sim.wait(WAIT) == 0, procs.outputs()
         steps = int(procs.wait_output('simulator', FINISHED, 1).group(1))

@@ -25,9 +25,10 @@ from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
 from _processes import ROOT, Processes  # noqa: E402
 from _suite_helpers import spin_until  # noqa: E402
+from hop_ros import rosenv  # noqa: E402
 from hop_ros.bag.reader import bag_topics, read_bag  # noqa: E402
-from hop_ros.interfaces import (FORCE_TOPIC, JOINT_STATES_TOPIC, MARKERS_TOPIC,  # noqa: E402
-                                STATE_TOPIC, TOPIC_TYPES)
+from hop_ros.interfaces import (EVENT_TOPIC, FORCE_TOPIC, JOINT_STATES_TOPIC,  # noqa: E402
+                                MARKERS_TOPIC, PAIRS_TOPIC, STATE_TOPIC, TOPIC_TYPES)
 from hop_ros.model.params import load_params  # noqa: E402
 from hop_ros.nodes.common import profile, stamp_ns, time_msg  # noqa: E402
 from hop_ros.interfaces import COMMAND_QOS, STATE_QOS  # noqa: E402
@@ -183,23 +184,54 @@ def recorded_run(tmp_path_factory):
     base = tmp_path_factory.mktemp('visualized_run')
     bag = base / 'bag'
     procs = Processes(base)
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=procs.domain)
+    watcher = rclpy.create_node('recorder_watcher', context=context,
+                                start_parameter_services=False)
+    gate = None
     try:
         procs.node('actuator', '-p', 'activation_source:=stamped')
         procs.node('activation_pattern')
         procs.node('analysis', '-p', 'min_pairs:=1', '-p', 'fit_halfwidth:=0.0')
         procs.node('visualizer')
         procs.node('recorder', params_file=False, args=('-o', str(bag)))
-        # The recorder's readers live on a helper node of their own (bag.recording): it is not
-        # waited for by name; the events are durable, and the states it records from when it
-        # has matched are all the layout check needs.
+        # The run starts once the recorder follows the writers it checks (its readers live on a
+        # helper node, so the simulator cannot wait for them by name; it waits for the gate, a
+        # node of the test's own that subscribes to hopper/state then): on a busy machine the
+        # recorder's discovery can take longer than the whole run.
         sim = procs.node('simulator', '-p', f'max_hops:={HOPS}', '-p', 'wait_for_nodes:='
-                         '[actuator, activation_pattern, analysis, visualizer]')
+                         f'[actuator, activation_pattern, analysis, visualizer, {GATE}]')
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(watcher)
+        assert spin_until(executor, lambda: _recorder_follows(watcher, RECORDED), WAIT), \
+            procs.outputs()
+        gate = rclpy.create_node(GATE, context=context, start_parameter_services=False)
+        gate.create_subscription(JointState, f'/{STATE_TOPIC}', lambda _m: None, 1)  # the start
         assert sim.wait(WAIT * 2) == 0, procs.outputs()
+        # The writers stop first: on SIGINT each waits until every reader (the recorder, which
+        # may have matched a durable writer late) has acknowledged its events.
+        writers = ['actuator', 'activation_pattern', 'analysis', 'visualizer']
+        assert rosenv.stop_all([procs.procs[n] for n in writers]) == [0] * 4, procs.outputs()
     finally:
         # The recorder drains what DDS delivered before it closes the bag (SIGINT).
         codes = procs.stop_all()
+        for node in (gate, watcher):
+            if node is not None:
+                node.destroy_node()
+        context.try_shutdown()
     assert codes['recorder'] == 0, procs.outputs()
     return bag
+
+
+GATE = 'recorder_gate'
+RECORDED = [f'/{t}' for t in (STATE_TOPIC, FORCE_TOPIC, MARKERS_TOPIC, EVENT_TOPIC,
+                              PAIRS_TOPIC)] + [JOINT_STATES_TOPIC]
+
+
+def _recorder_follows(node, topics) -> bool:
+    """Whether the recorder's readers subscribe to every one of ``topics``."""
+    return all(any(i.node_name.startswith('_recorder_readers')
+                   for i in node.get_subscriptions_info_by_topic(t)) for t in topics)
 
 
 def _by_stamp(bag, topic):
@@ -213,11 +245,17 @@ def test_recorded_run_has_markers_and_joint_states_of_the_states(recorded_run):
     states = _by_stamp(recorded_run, f'/{STATE_TOPIC}')
     joints = _by_stamp(recorded_run, JOINT_STATES_TOPIC)
     arrays = [m.decode() for m in read_bag(recorded_run, topics=[f'/{MARKERS_TOPIC}'])]
+    # The run does not wait for the recorder: its readers match each writer in their own time,
+    # so a picture (or joint state) may precede the first state recorded. From that state on,
+    # every picture is of a state the simulator published.
+    first = min(states)
+    arrays = [a for a in arrays if stamp_ns(a.markers[0].header.stamp) >= first]
+    joints = {stamp: joint for stamp, joint in joints.items() if stamp >= first}
     assert len(arrays) >= 5 and len(joints) >= 5
     for array in arrays:
         m = {mk.ns: mk for mk in array.markers if mk.action == Marker.ADD}
         stamp = stamp_ns(m[MASS_NS].header.stamp)
-        state = states[stamp]      # every picture is of a state the simulator published
+        state = states[stamp]
         y = state.position[0]
         assert m[MASS_NS].pose.position.z == y
         assert m[FOOT_NS].pose.position.z == max(0.0, y - PARAMS.L0)
@@ -291,7 +329,9 @@ def test_foxglove_layout_paths_exist_in_a_recorded_run(recorded_run):
 def test_plot_of_the_recorded_run_pairs_apexes_as_the_analysis_node(recorded_run, tmp_path):
     from hop_ros.plot import plot_run, read_run
     data = read_run(recorded_run)
-    live = [list(m.decode().data) for m in read_bag(recorded_run, topics=['/analysis/pairs'])]
+    # In the order they were published (a pair the recorder got by repair is logged late).
+    live = [list(m.decode().data) for m in sorted(
+        read_bag(recorded_run, topics=['/analysis/pairs']), key=lambda m: m.publish_time_ns)]
     assert [[x, y] for x, y, _ in data.pairs] == live and len(live) == HOPS
     assert [p[2] for p in data.pairs] == [True] + [False] * (HOPS - 1)   # after the one drop
     out = plot_run(data, tmp_path / 'run.png')
