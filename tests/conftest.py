@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import os
 import subprocess
 import sys
@@ -15,25 +14,17 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 if os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp':
     del os.environ['RMW_IMPLEMENTATION']
 
+from _domains import next_domain  # noqa: E402
 from _spawn import Spawner  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-# Domain ids for this pytest process: a per-process random base, then one id per test, so two
-# test runs side by side (or a user's graph on the default domain) never hear each other.
-_BASE = rosenv.pick_domain_id()
-_COUNTER = itertools.count()
-
-
-def _next_domain() -> int:
-    lo, hi = rosenv.DOMAIN_RANGE
-    return lo + (_BASE + next(_COUNTER)) % (hi - lo + 1)
 
 
 @pytest.fixture
 def ros_domain(monkeypatch) -> int:
     """A domain id of this test's own, also set in os.environ for in-process rclpy contexts."""
-    domain = _next_domain()
+    domain = next_domain()
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return domain

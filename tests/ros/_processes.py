@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from _domains import next_domain
 from _spawn import Spawner
 from hop_ros import rosenv
 
@@ -24,7 +25,7 @@ class Processes:
     """Starts ``python -m hop_ros.nodes.<node>`` children in one domain; stops them all."""
 
     def __init__(self, log_dir: Path) -> None:
-        self.domain = rosenv.pick_domain_id()
+        self.domain = next_domain()
         env = rosenv.ros_env(self.domain, override=True)
         env['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [
             p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
