@@ -26,9 +26,16 @@ SUITE_ARGS = ['--hops', '16', '--perturb-every', '2', '--min-pairs', '2',
               '--fit-halfwidth', '0.01', '--mode', 'lockstep', '--visualize']
 
 
+def _published(bag, topic):
+    """The topic's messages in the order they were published (the writer's send time, which the
+    recorder keeps as publish time): a sample a late-matched reader got by repair is received,
+    so logged, after newer ones (docs/bags.md)."""
+    return sorted(read_bag(bag, topics=[topic]), key=lambda m: m.publish_time_ns)
+
+
 def _stamps(bag, topic):
     out = []
-    for m in read_bag(bag, topics=[topic]):
+    for m in _published(bag, topic):
         d = m.decode()
         t = d.clock if topic == '/clock' else d.header.stamp
         out.append(t.sec * 10**9 + t.nanosec)
@@ -57,22 +64,25 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
     assert summary['S'] is not None, summary['status']
     period = int(round(summary['parameters']['simulator']['control_period'] * 1e9))
 
-    # Zero loss: every lockstep step's state and clock is in the bag, and every apex event.
+    # Zero loss: every lockstep step's state and clock since the recorder matched, and every
+    # apex event of the run.
     for topic in ('/hopper/state', '/clock'):
         stamps = _stamps(bag, topic)
         steps = np.diff(stamps)
-        # No gap anywhere (a reset may repeat a stamp, it never skips one).
+        # The run does not wait for a recorder started beside it, which may match the state
+        # writer after the first steps; from its first message on, no gap anywhere (a reset
+        # may repeat a stamp, it never skips one).
         assert len(stamps) > 1000 and steps.min() >= 0 and steps.max() == period, \
             (topic, sorted(set(steps.tolist())))
     # A recorder started beside the run holds every event the run published, exactly once and
     # in order: the events are durable and the recorder subscribes as the publisher offers.
-    events = [m.decode() for m in read_bag(bag, topics=['/hopper/apex_event'])]
+    events = [m.decode() for m in _published(bag, '/hopper/apex_event')]
     recorded = [(e.name[0], e.position[0], e.header.stamp.sec + e.header.stamp.nanosec * 1e-9)
                 for e in events]
     observed = [(e['kind'], e['height'], e['sim_time']) for e in summary['events']]
     assert recorded == observed
     assert observed[0][0] == 'release' and observed[0][2] == 0.0
-    pairs = [list(m.decode().data) for m in read_bag(bag, topics=['/analysis/pairs'])]
+    pairs = [list(m.decode().data) for m in _published(bag, '/analysis/pairs')]
     assert pairs == summary['pairs'] and len(pairs) == summary['hops_requested']
     # --visualize: what a 3D panel draws is in the bag too (markers in frame ground, the
     # hopper's prismatic joint through stance and flight).
@@ -83,7 +93,7 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
     assert {tuple(j.name) for j in joints} == {('hopper',)}
     heights = [j.position[0] for j in joints]
     assert min(heights) < 1.0 < max(heights)
-    live = [list(m.decode().data) for m in read_bag(bag, topics=['/analysis/return_map'])]
+    live = [list(m.decode().data) for m in _published(bag, '/analysis/return_map')]
     assert live and live[-1][1] == summary['S']
 
     # Replay the apex events alone into a fresh analysis node: the same estimates, exactly.
