@@ -115,10 +115,16 @@ class AnalysisNode(Node):
     def _take_delivered(self) -> None:
         """What DDS delivered but no callback has run for yet goes into the bag (and the pairs)
         before it closes: a stop signal ends the spin with such messages still queued."""
-        for sub, callback in self._raw_subscriptions:
-            with sub.handle:
-                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
-                    callback(taken[0])
+        # Imported here, as the player does: Jazzy's rclpy does not re-export RCLError.
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+        try:
+            for sub, callback in self._raw_subscriptions:
+                with sub.handle:
+                    while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                        callback(taken[0])
+        except rclpy_implementation.RCLError as exc:
+            # A context already shut down: what the callbacks wrote is still closed properly.
+            self.get_logger().warning(f'messages still queued at the stop not taken: {exc}')
 
     # --- pairs and fit ---------------------------------------------------------------------
     def _on_event(self, msg: JointState) -> None:

@@ -44,7 +44,6 @@ class FoxgloveClient:
     subscriptions: dict[int, int] = field(default_factory=dict)    # subscription id -> channel
     messages: list[Received] = field(default_factory=list)
     texts: list[dict] = field(default_factory=list)
-    resubscribed: int = 0     # subscriptions sent again after the SDK's advertise race
 
     @classmethod
     def connect(cls, url: str, timeout: float, subprotocols=APP_SUBPROTOCOLS) -> 'FoxgloveClient':
@@ -103,7 +102,6 @@ class FoxgloveClient:
             if refused and int(refused.group(1)) in self.channels:
                 self._send_subscribe([sub for sub, cid in self.subscriptions.items()
                                       if cid == int(refused.group(1))])
-                self.resubscribed += 1
         return True
 
     def wait_for(self, predicate, timeout: float) -> bool:
