@@ -28,7 +28,8 @@ from hop_ros.model.activation import load_pattern  # noqa: E402
 from hop_ros.model.batch import simulate_cycles  # noqa: E402
 from hop_ros.model.hopper import reference_cycle  # noqa: E402
 from hop_ros.paths import pattern_path  # noqa: E402
-from hop_ros.reproduce import MODELS, reproduce  # noqa: E402
+from hop_ros.model.muscle import MODELS  # noqa: E402
+from hop_ros.reproduce import reproduce  # noqa: E402
 
 
 def workload(fl: str, fv: str, n: int, seed: int = 0):

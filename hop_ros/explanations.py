@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from hop_ros.checks import MODELS, SIX, check as _check, model_key as _k
+from hop_ros.checks import check as _check
 from hop_ros.mechanisms import gene_sensitivity, mean_pattern_mechanism
 from hop_ros.model.analysis import RETURN_MAP_RANGE, IDENTITY_TOL, return_map
-from hop_ros.model.muscle import LAWS
+from hop_ros.model.muscle import LAWS, MODELS, SIX, table_key as _k
 
 
 # --- Table 2 ---------------------------------------------------------------------------------

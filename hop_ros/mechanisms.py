@@ -8,11 +8,11 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from hop_ros.checks import SIX, check as _check, model_key as _k
+from hop_ros.checks import check as _check
 from hop_ros.model.activation import LEVELS
 from hop_ros.model.analysis import RETURN_MAP_RANGE, return_map, slope
 from hop_ros.model.batch import simulate_cycles
-from hop_ros.model.muscle import LAWS
+from hop_ros.model.muscle import LAWS, SIX, model_key, table_key as _k
 
 
 def gene_sensitivity(rep, params, bracket: float = 0.03) -> dict:
@@ -39,7 +39,7 @@ def gene_sensitivity(rep, params, bracket: float = 0.03) -> dict:
         at_to = np.abs(times - t_to) <= window
         top = int(np.argmax(absd))
         where = 'touch-down' if at_td[top] else 'take-off' if at_to[top] else 'elsewhere'
-        numbers[f'M[{fl},{fv}]'] = {
+        numbers[model_key(fl, fv)] = {
             'touchdown': t_td, 'takeoff': t_to, 'S': a.S, 'dS': dS,
             'top_gene': top, 'top_gene_ms': 1e3 * times[top], 'top_dS': dS[top],
             'top_is_near': where,
@@ -87,7 +87,7 @@ def mean_pattern_mechanism(rep, params, study=None) -> dict:
         a = rep.table2[_k(fl, fv)]
         r = simulate_cycles(fl, fv, rep.patterns[_k(fl, fv)].genes, a.yfix, params,
                             grid_step=step)
-        stances[f'M[{fl},{fv}]'] = [float(r.t_td[0]), float(r.t_to[0])]
+        stances[model_key(fl, fv)] = [float(r.t_td[0]), float(r.t_to[0])]
     inside = all(s[0] <= ramp_t[0] and ramp_t[1] <= s[1] for s in stances.values())
     # The tail: where the mean falls short of its maximum after the ramp, and who causes it.
     peak = int(np.argmax(genes))
@@ -96,18 +96,18 @@ def mean_pattern_mechanism(rep, params, study=None) -> dict:
     tail = {}
     if tail_start is not None:
         tail = {'from_ms': 1e3 * t[tail_start], 'mean_value': float(genes[tail_start]),
-                'per_pattern': {f'M[{fl},{fv}]': float(rep.patterns[_k(fl, fv)].genes[
+                'per_pattern': {model_key(fl, fv): float(rep.patterns[_k(fl, fv)].genes[
                     tail_start]) for fl, fv in SIX}}
     # Its cost at the fixed point, and the band above the ramp where the map is the identity.
     full = rep.readings.get('max_to_contact_end') if rep.readings else None
     costs, pts = {}, {}
     for fl in LAWS:
         a = rep.table3[_k(fl, 'constant')]
-        pts[f'M[{fl},constant]'] = a.yfix
+        pts[model_key(fl, 'constant')] = a.yfix
         if full is not None and math.isfinite(a.yfix):
             y1 = float(simulate_cycles(fl, 'constant', full.mean.genes, a.yfix, params,
                                        grid_step=step).y1[0])
-            costs[f'M[{fl},constant]'] = 1e3 * (y1 - a.yfix)
+            costs[model_key(fl, 'constant')] = 1e3 * (y1 - a.yfix)
     band = params.L0 + 0.5 * params.g * ramp_t[1] ** 2 if ramp else math.nan
     above = [k for k, y in pts.items() if y > RETURN_MAP_RANGE[1]]
     numbers = {'ramp_ms': [1e3 * ramp_t[0], 1e3 * ramp_t[1]],
@@ -141,7 +141,7 @@ def mean_pattern_mechanism(rep, params, study=None) -> dict:
                  + ', '.join(f'{k} {v:.4f} m' for k, v in pts.items())
                  + f'; {len(above)} of 3 above the paper\'s 1.20 m.')
     if study is not None and study.table3:
-        per = {f'M[{fl},constant]': study.table3[f'M[{fl},constant]'] for fl in LAWS}
+        per = {model_key(fl, 'constant'): study.table3[model_key(fl, 'constant')] for fl in LAWS}
         numbers['seed_means'] = {k: {'stable_in_range': f'{sum(v["stable"])}/{len(v["stable"])}',
                                      'S': v['S'], 'yfix': v['yfix']} for k, v in per.items()}
         finding += (f' With the mean of each seed\'s six patterns ({len(study.seeds)} seeds) the '

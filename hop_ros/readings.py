@@ -34,7 +34,7 @@ from hop_ros.model.analysis import (FIXED_POINT_RANGE, RETURN_MAP_RANGE, IDENTIT
 from hop_ros.model.batch import simulate_cycles
 from hop_ros.model.errors import ModelInputError
 from hop_ros.model.ga import mean_pattern, optimize_pattern
-from hop_ros.model.muscle import LAWS
+from hop_ros.model.muscle import LAWS, MODELS, SIX, model_key
 from hop_ros.model.params import Params
 from hop_ros.paths import patterns_dir
 
@@ -47,12 +47,6 @@ READING_TEXT = {
 }
 # Readings whose six patterns come from their own GA runs (committed under readings/<name>/).
 GA_READINGS = ('keep', 'fitness_hop')
-MODELS = [(fl, fv) for fl in LAWS for fv in LAWS]
-SIX = [(fl, fv) for fl, fv in MODELS if fv != 'constant']
-
-
-def model_key(fl: str, fv: str) -> str:
-    return f'M[{fl},{fv}]'
 
 
 def reading_dir(reading: str, root: Path | None = None) -> Path:

@@ -11,18 +11,13 @@ from hop_ros.files import json_safe
 from hop_ros.model.activation import N_GENES, Pattern, load_pattern, save_pattern
 from hop_ros.model.analysis import PatternAnalysis, analyze_pattern
 from hop_ros.model.ga import mean_pattern, optimize_pattern
-from hop_ros.model.muscle import LAWS
+from hop_ros.model.muscle import LAWS, MODELS, model_key, table_key as key
 from hop_ros.model.params import Params
 from hop_ros.paths import config_dir, pattern_path
 from hop_ros.readings import (READING_TEXT, READINGS, ReadingResult, analyze_reading, findings,
                               reading_params, six_patterns)
 
-MODELS = [(fl, fv) for fl in LAWS for fv in LAWS]
 MEAN_PATTERN_FILE = 'mean.yaml'
-
-
-def key(fl: str, fv: str) -> str:
-    return f'{fl},{fv}'
 
 
 def paper_tables() -> dict:
@@ -163,9 +158,9 @@ def fv_constant_optimum_f(reading: str, rep: Reproduction) -> dict[str, float]:
     """f of the Fv-constant optima a reading implies for Table 2: the committed ones, or for
     fitness_hop the best full-activation cycle under that fitness."""
     if reading != 'fitness_hop':
-        return {f'M[{fl},constant]': float(rep.table2[key(fl, 'constant')].f) for fl in LAWS}
+        return {model_key(fl, 'constant'): float(rep.table2[key(fl, 'constant')].f) for fl in LAWS}
     p = reading_params(reading, rep.params)
-    return {f'M[{fl},constant]': best_constant_activation_f(fl, 'constant', p) for fl in LAWS}
+    return {model_key(fl, 'constant'): best_constant_activation_f(fl, 'constant', p) for fl in LAWS}
 
 
 def _fmt(x, spec: str) -> str:

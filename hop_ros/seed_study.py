@@ -20,17 +20,11 @@ import numpy as np
 from hop_ros.files import json_safe
 from hop_ros.model.analysis import analyze_pattern
 from hop_ros.model.ga import optimize_pattern_runs
-from hop_ros.model.muscle import LAWS
+from hop_ros.model.muscle import LAWS, MODELS, SIX, model_key
 from hop_ros.model.params import Params
 from hop_ros.model.progress import bar as progress_bar
 
-MODELS = [(fl, fv) for fl in LAWS for fv in LAWS]
-SIX = [(fl, fv) for fl, fv in MODELS if fv != 'constant']
 CHECKPOINTS = (5, 10, 20, 50, 100)      # generations at which the GA's best is read
-
-
-def model_key(fl: str, fv: str) -> str:
-    return f'M[{fl},{fv}]'
 
 
 @dataclass

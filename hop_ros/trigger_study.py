@@ -24,15 +24,9 @@ import math
 from hop_ros.files import json_safe
 from hop_ros.model.analysis import analyze_pattern
 from hop_ros.model.floquet import analyze_clock, height_map_multiplier
-from hop_ros.model.muscle import LAWS
+from hop_ros.model.muscle import MODELS, model_key
 from hop_ros.model.params import Params
 from hop_ros.model.trigger import TRIGGERS, nominal_timing
-
-MODELS = [(fl, fv) for fl in LAWS for fv in LAWS]
-
-
-def model_key(fl: str, fv: str) -> str:
-    return f'M[{fl},{fv}]'
 
 
 def trigger_row(fl: str, fv: str, pattern, params: Params | None = None) -> dict:

@@ -20,6 +20,20 @@ from hop_ros.model.params import Params
 
 LAWS = ('constant', 'linear', 'hill')
 CONSTANT, LINEAR, HILL = 0, 1, 2
+# The nine models M[Fl,Fv] in the paper's order, and the six whose Fv is not constant (those
+# with an optimal pattern of their own).
+MODELS = tuple((fl, fv) for fl in LAWS for fv in LAWS)
+SIX = tuple((fl, fv) for fl, fv in MODELS if fv != 'constant')
+
+
+def model_key(fl: str, fv: str) -> str:
+    """A model's name in tables and summaries: 'M[hill,hill]'."""
+    return f'M[{fl},{fv}]'
+
+
+def table_key(fl: str, fv: str) -> str:
+    """A model's key in a reproduction's tables and patterns: 'hill,hill'."""
+    return f'{fl},{fv}'
 
 # Indices into Params.as_array() (kept literal for the compiler).
 _L0, _M, _G, _FMAX, _LOPT, _WL, _C, _VMAX, _K, _N, _KLIN, _MU, _CLAMP = range(13)

@@ -10,9 +10,9 @@ from hop_ros.model.activation import load_pattern
 from hop_ros.model.ga import hold_unconstrained, optimize_pattern
 from hop_ros.model.params import Params
 from hop_ros.paths import pattern_path
-from hop_ros.readings import (READINGS, SIX, max_to_contact_end, model_key, reading_dir,
-                              verdict)
-from hop_ros.reproduce import MODELS, reproduce
+from hop_ros.model.muscle import MODELS, SIX, model_key
+from hop_ros.readings import READINGS, max_to_contact_end, reading_dir, verdict
+from hop_ros.reproduce import reproduce
 
 
 @pytest.fixture(scope='module')

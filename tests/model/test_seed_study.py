@@ -8,7 +8,7 @@ import pytest
 from hop_ros.model.activation import load_pattern
 from hop_ros.model.analysis import analyze_pattern
 from hop_ros.paths import pattern_path
-from hop_ros.readings import SIX, model_key
+from hop_ros.model.muscle import SIX, model_key
 from hop_ros.reproduce import reproduce
 from hop_ros.seed_study import SeedStudy, ordering, ranges, run_seed_study, table3_per_seed
 

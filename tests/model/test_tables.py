@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from hop_ros.reproduce import MODELS, key, paper_tables, reproduce
+from hop_ros.model.muscle import MODELS, table_key as key
+from hop_ros.reproduce import paper_tables, reproduce
 
 
 @pytest.fixture(scope='module')
