@@ -283,7 +283,7 @@ class SimulatorNode(Node):
             self.get_logger().error(
                 f'state left the model at t = {self.step * self._ts:.6f} s '
                 f'(y = {self._y!r} m): ending the run')
-            self._finish('non-finite state', status=1)
+            self._finish('state left the model', status=1)
         elif self._cfg.max_hops and self.apex_count >= self._cfg.max_hops:
             self._finish(f'{self.apex_count} apexes')
         elif self._cfg.max_sim_time and self.step * self._ts >= self._cfg.max_sim_time:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import math
 import sys
 from pathlib import Path
@@ -12,6 +13,10 @@ from hop_ros.interfaces import COMPRESSIONS, EXECUTORS, LOOP_NODES, MAX_RUN_HOPS
 from hop_ros.model.activation import RELEASE_RANGE
 from hop_ros.model.muscle import LAWS
 from hop_ros.model.trigger import TRIGGERS
+
+# [s] past --timeout: the children's bounded stop (rosenv.stop_all: 5 + 3 + 3 s) and slack.
+HANG_MARGIN = 30.0
+TEARDOWN_BOUND = 10.0   # [s] for the runner's own node and context, once the run is reported
 
 DESCRIPTION = ('Run the hopping loop -- simulator, actuator, activation_pattern and analysis, '
                "each its own process as `ros2 run` would start it (or all in one with "
@@ -142,10 +147,13 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run_from_args(args: argparse.Namespace) -> int:
-    from hop_ros.suite.config import UsageError, make_config
-    from hop_ros.suite.run import EXIT_FAILED, EXIT_USAGE, Interrupt, SuiteRun, log_to_stderr
-    from hop_ros.suite.summary import format_summary, write_summary
+    from hop_ros.suite.config import UsageError, make_config, run_timeout
+    from hop_ros.suite.run import EXIT_USAGE, Interrupt, SuiteRun, log_to_stderr
 
+    # The last resort of the runner's bound, armed before its first DDS call: a hang that no
+    # deadline of ours can end (inside ROS or DDS) dumps every thread's stack to stderr and
+    # exits 1; the nodes then stop themselves, since the runner's pipe to them closes.
+    faulthandler.dump_traceback_later(run_timeout(args) + HANG_MARGIN, exit=True)
     # The handlers hold for the whole command: a Ctrl-C during the checks, the offline model
     # or the teardown is the same clean stop.
     with Interrupt() as interrupt:
@@ -159,22 +167,32 @@ def run_from_args(args: argparse.Namespace) -> int:
             if interrupt.signal is not None:
                 return 130
             status, summary = run.run(cfg)
+            # Reported before our own participant goes: a hang in its teardown loses nothing.
+            return report(cfg, status, summary)
         finally:
+            faulthandler.dump_traceback_later(TEARDOWN_BOUND, exit=True)
             run.close()
-        if not cfg.quiet:
-            print(format_summary(summary))
-        if cfg.summary_json is not None:
-            try:
-                write_summary(cfg.summary_json, summary)
-            except OSError as exc:
-                # The run's results were printed above; say in one line why the file is missing.
-                print(f'hop-ros suite: error: --summary-json {cfg.summary_json}: cannot write '
-                      f'({exc.strerror or exc})', file=sys.stderr)
-                return EXIT_USAGE
-        if status in (EXIT_FAILED, EXIT_USAGE):
-            prefix = 'error: ' if status == EXIT_USAGE else ''
-            print(f'hop-ros suite: {prefix}{summary["status"]}', file=sys.stderr)
-        return status
+
+
+def report(cfg, status: int, summary: dict[str, Any]) -> int:
+    """Print the summary and write --summary-json; the command's exit status."""
+    from hop_ros.suite.run import EXIT_FAILED, EXIT_USAGE
+    from hop_ros.suite.summary import format_summary, write_summary
+
+    if not cfg.quiet:
+        print(format_summary(summary), flush=True)
+    if cfg.summary_json is not None:
+        try:
+            write_summary(cfg.summary_json, summary)
+        except OSError as exc:
+            # The run's results were printed above; say in one line why the file is missing.
+            print(f'hop-ros suite: error: --summary-json {cfg.summary_json}: cannot write '
+                  f'({exc.strerror or exc})', file=sys.stderr)
+            return EXIT_USAGE
+    if status in (EXIT_FAILED, EXIT_USAGE):
+        prefix = 'error: ' if status == EXIT_USAGE else ''
+        print(f'hop-ros suite: {prefix}{summary["status"]}', file=sys.stderr)
+    return status
 
 
 def build_parser(prog: str = 'hop-ros suite') -> argparse.ArgumentParser:

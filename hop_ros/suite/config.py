@@ -53,6 +53,11 @@ class SuiteConfig:
     extra_params: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
+def run_timeout(args) -> float:
+    """[s] --timeout, or by default a minute plus 2 s an apex."""
+    return args.timeout if args.timeout is not None else 60.0 + 2.0 * args.hops
+
+
 def make_config(args) -> SuiteConfig:
     """The run's configuration from parsed arguments (hop_ros.suite.cli); UsageError if bad."""
     from hop_ros.model.activation import load_pattern
@@ -85,7 +90,6 @@ def make_config(args) -> SuiteConfig:
     # `-p simulator.release_height=...` wins over --release-height (the offline reference too);
     # the preflight has checked it is a number above L0.
     release = float(params[SIMULATOR]['release_height'])
-    timeout = args.timeout if args.timeout is not None else 60.0 + 2.0 * args.hops
     return SuiteConfig(
         fl=args.fl, fv=args.fv, hops=args.hops, pattern_file=pattern_file.resolve(),
         release_height=release, perturb_every=args.perturb_every,
@@ -94,7 +98,7 @@ def make_config(args) -> SuiteConfig:
         control_period=float(params[SIMULATOR]['control_period']),
         mode=str(params[SIMULATOR]['mode']), trigger=str(params[ACTIVATION_PATTERN]['trigger']),
         composed=args.composed, executor=args.executor,
-        timeout=timeout, domain_id=args.domain_id, namespace=args.namespace,
+        timeout=run_timeout(args), domain_id=args.domain_id, namespace=args.namespace,
         record=args.record.resolve() if args.record else None,
         summary_json=args.summary_json, log_dir=args.log_dir, quiet=args.quiet,
         node_params=params, extra_params=extras)
