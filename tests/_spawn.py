@@ -17,7 +17,9 @@ class Spawner:
     """Starts child processes in the test's domain and guarantees they are stopped."""
 
     def __init__(self, env: dict[str, str], log_dir: Path) -> None:
-        self.env = env
+        # A child that crashes or hangs shows where: faulthandler prints every thread's Python
+        # stack on SIGSEGV/SIGABRT (wait() sends SIGABRT to a child that outlives its bound).
+        self.env = {**env, 'PYTHONFAULTHANDLER': '1'}
         self.log_dir = log_dir
         self.procs: list[tuple[subprocess.Popen, Path]] = []
         # Fast DDS files that SIGKILLed children held: {path: (st_dev, st_ino)}.
@@ -39,6 +41,25 @@ class Spawner:
             if p is proc:
                 return log.read_text(errors='replace')
         raise KeyError(proc)
+
+    def wait(self, proc: subprocess.Popen, timeout: float) -> int:
+        """``proc``'s exit status; a child still running after ``timeout`` s fails the test
+        with its output, after SIGABRT has made it print its stacks."""
+        import signal
+
+        import pytest
+
+        try:
+            return proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.kill(proc.pid, signal.SIGABRT)
+            proc.wait(10)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            pass
+        pytest.fail(f'{proc.args[:4]}... still running after {timeout:g} s; its output:\n'
+                    f'{self.output(proc)}', pytrace=False)
 
     def kill(self, proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
         """SIGKILL ``proc``'s process group, as a crash would, and remove the Fast DDS files

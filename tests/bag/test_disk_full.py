@@ -48,7 +48,7 @@ def test_disk_full_stops_the_recorder_cleanly(spawn, child_env, ros_context, sma
             time.sleep(0.001)
     finally:
         node.destroy_node()
-    assert rec.wait(timeout=30) == 1
+    assert spawn.wait(rec, 30) == 1
     out = spawn.output(rec)
     assert 'Traceback' not in out
     errors = [line for line in out.splitlines() if 'ERROR' in line]

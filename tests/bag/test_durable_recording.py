@@ -28,7 +28,7 @@ def _recorder(spawn, child_env, out, *topics):
 
 def _stop(spawn, proc):
     proc.send_signal(2)
-    assert proc.wait(timeout=30) == 0, spawn.output(proc)
+    assert spawn.wait(proc, 30) == 0, spawn.output(proc)
 
 
 def _recorded(out, topic=TOPIC):

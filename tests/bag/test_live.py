@@ -75,7 +75,7 @@ def test_record_live_round_trip(spawn, child_env, ros_context, tmp_path, sig, co
         assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
     after_ns = time.time_ns()
     proc.send_signal(sig)
-    assert proc.wait(timeout=20) == 0, spawn.output(proc)
+    assert spawn.wait(proc, 20) == 0, spawn.output(proc)
     got = {t: [] for t in TOPICS}
     decoded_positions = []
     for m in read_bag(out):
@@ -163,7 +163,7 @@ def test_player_replays_every_message_with_recorded_qos(spawn, child_env, ros_co
     assert _decoded(got) == _decoded(written)
     info = node.get_publishers_info_by_topic('/hopper/apex_event')
     assert info and info[0].qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-    assert proc.wait(timeout=20) == 0
+    assert spawn.wait(proc, 20) == 0
     executor.shutdown()
     node.destroy_node()
 
@@ -206,6 +206,6 @@ def test_bad_player_and_recorder_parameters_are_one_line_errors(spawn, child_env
             (['hop_ros.nodes.recorder', '-o', str(tmp_path / 'x'), '--ros-args', '-p',
               'compression:=gzip'], 'gzip')):
         proc = spawn([sys.executable, '-m', *cmd], name=cmd[0], env=child_env)
-        assert proc.wait(timeout=30) == 2
+        assert spawn.wait(proc, 30) == 2
         text = spawn.output(proc)
         assert 'Traceback' not in text and word in text, text

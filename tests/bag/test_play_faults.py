@@ -40,7 +40,7 @@ def _play_until_done(spawn, proc, executor, got, expected, timeout=90):
     wait_for(lambda: len(got) >= expected or proc.poll() is not None, timeout, spin=executor)
     # Whatever is still in flight arrives before the player exits (it waits for acks).
     wait_for(lambda: len(got) >= expected, 5, spin=executor)
-    assert proc.wait(timeout=30) == 0, spawn.output(proc)
+    assert spawn.wait(proc, 30) == 0, spawn.output(proc)
     return spawn.output(proc)
 
 
@@ -79,7 +79,7 @@ def test_play_skips_a_damaged_chunk_with_one_warning(spawn, child_env, ros_conte
     total = lambda: sum(len(v) for v in got.values())  # noqa: E731
     wait_for(lambda: total() >= intact or proc.poll() is not None, 90, spin=executor)
     wait_for(lambda: total() >= intact, 5, spin=executor)
-    assert proc.wait(timeout=30) == 0, spawn.output(proc)
+    assert spawn.wait(proc, 30) == 0, spawn.output(proc)
     out = spawn.output(proc)
     assert total() == intact
     warnings = [line for line in out.splitlines() if 'chunk 3 of 5' in line]
@@ -113,7 +113,7 @@ def test_recorder_bad_topic_name_is_one_line_and_creates_nothing(spawn, child_en
     out = tmp_path / 'X'
     proc = spawn([sys.executable, '-m', 'hop_ros.nodes.recorder', '-o', str(out), '--topics',
                   'bad//name'], name='recorder', env=child_env)
-    assert proc.wait(timeout=30) == 2
+    assert spawn.wait(proc, 30) == 2
     text = spawn.output(proc)
     assert 'Traceback' not in text and 'bad//name' in text, text
     assert len([x for x in text.splitlines() if x.strip()]) == 1, text
@@ -138,6 +138,6 @@ def test_bag_cli_passes_leading_options_through(spawn, child_env, tmp_path):
     assert wait_for(lambda: (out / 'metadata.yaml').exists() or proc.poll() is not None, 30)
     assert proc.poll() is None, spawn.output(proc)
     proc.send_signal(2)
-    assert proc.wait(timeout=20) == 0, spawn.output(proc)
+    assert spawn.wait(proc, 20) == 0, spawn.output(proc)
     bad = _hop_ros(child_env, 'bag', 'record', '-o', str(out))
     assert bad.returncode == 2 and 'already exists' in bad.stderr + bad.stdout

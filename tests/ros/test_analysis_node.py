@@ -154,7 +154,7 @@ def test_runtime_parameters_are_validated(ros_context):
 def test_bad_parameter_is_one_line_exit_2(spawn, arg, word):
     proc = spawn([sys.executable, '-m', 'hop_ros.nodes.analysis', '--ros-args', '-p', arg],
                  name='analysis_bad', env=child_env(spawn.env))
-    assert proc.wait(timeout=WAIT) == 2
+    assert spawn.wait(proc, WAIT) == 2
     out = spawn.output(proc)
     assert 'Traceback' not in out
     assert word in out
@@ -199,7 +199,7 @@ def test_records_bag_closes_on_sigint_and_replay_agrees(spawn, ros_context, tmp_
     finally:
         executor.remove_node(obs.node)
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=WAIT) == 0, spawn.output(proc)
+    assert spawn.wait(proc, WAIT) == 0, spawn.output(proc)
     assert 'Traceback' not in spawn.output(proc)
 
     # Everything arrived in the bag, in order, and metadata.yaml names both topics.

@@ -82,7 +82,7 @@ def test_hostile_file_at_startup_is_one_line_exit_2(tools, node_proc, spawn, bad
 def test_hostile_pattern_for_the_suite_is_one_line_exit_2(spawn, bad_files, file, expected):
     proc = spawn([sys.executable, '-m', 'hop_ros', 'suite', '--pattern', str(bad_files[file]),
                   '--hops', '8'], name='suite_bad', env=child_env(spawn.env))
-    assert proc.wait(timeout=60) == 2
+    assert spawn.wait(proc, 60) == 2
     out = spawn.output(proc)
     lines = [line for line in out.splitlines() if line.strip()]
     assert 'Traceback' not in out and len(lines) == 1, out[-3000:]

@@ -82,5 +82,5 @@ def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
         time.sleep(0.05)
     left = sorted(p for p in run if rosenv.alive(p))
     assert not left, f'still running {GONE_WITHIN} s after {sig.name}: {left}'
-    assert runner.wait(timeout=60) == EXPECTED_EXIT[sig]
+    assert spawn.wait(runner, 60) == EXPECTED_EXIT[sig]
     assert 'Traceback' not in spawn.output(runner)

@@ -40,6 +40,7 @@ from hop_ros.interfaces import (ACTIVATION_STAMPED_TOPIC, APEX_TOPIC, COMMAND_QO
                                 RELEASE_EVENT, RESET_SERVICE, RESET_SERVICE_TYPE, STATE_QOS,
                                 STATE_TOPIC)
 from hop_ros.nodes.common import profile, stamp_ns  # noqa: E402
+from hop_ros.suite.cli import HANG_MARGIN  # noqa: E402
 from test_packaging import node_executables  # noqa: E402
 
 WAIT = 60.0          # [s] bound of any wait on a condition (start-up, discovery, a message)
@@ -102,13 +103,7 @@ class Cli:
     def run(self, *cmd: str, timeout: float = WAIT) -> tuple[int, str]:
         """Run a command to its end (bounded); returns (exit status, stdout + stderr)."""
         proc = self.start(*cmd)
-        try:
-            code = proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            rosenv.stop(proc)
-            pytest.fail(f'{" ".join(cmd)} did not finish in {timeout} s:\n'
-                        f'{self.spawn.output(proc)}')
-        return code, self.spawn.output(proc)
+        return self.spawn.wait(proc, timeout), self.spawn.output(proc)
 
     def output(self, proc: subprocess.Popen) -> str:
         return self.spawn.output(proc)
@@ -413,11 +408,7 @@ def test_suite_with_ros2_on_path_runs_its_nodes_by_ros2_run_and_finishes_with_S(
     proc = cli.start('hop-ros', 'suite', '--hops', '12', '--perturb-every', '3',
                      '--summary-json', str(summary_file), '--log-dir', str(tmp_path / 'logs'),
                      '--timeout', str(timeout), '-q', name='suite')
-    try:
-        code = proc.wait(timeout + 30)
-    except subprocess.TimeoutExpired:
-        code = None
-    assert code == 0, cli.output(proc)
+    assert cli.spawn.wait(proc, timeout + HANG_MARGIN + 15) == 0, cli.output(proc)
     summary = json.loads(summary_file.read_text())
     assert summary['launcher'] == 'ros2 run'
     assert summary['status'] == 'done', summary.get('reason')

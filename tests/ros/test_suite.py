@@ -16,11 +16,14 @@ import pytest
 pytest.importorskip('rclpy')
 
 from _suite_helpers import child_env, pattern_for, wait_for_text  # noqa: E402
+from hop_ros.suite.cli import HANG_MARGIN  # noqa: E402
 from hop_ros.suite.processes import ros2_run_available  # noqa: E402
 
 TOLERANCE_S = 0.05      # live S vs offline S of the sampled model (issue 3)
 CONTROL_PERIOD = 1e-3
-RUN_TIMEOUT = 90.0      # [s] the runner's own bound; the waits below are a little longer
+RUN_TIMEOUT = 90.0      # [s] the runner's own bound
+# Past the runner's watchdog, which dumps its stacks if it hangs beyond its bound.
+RUN_WAIT = RUN_TIMEOUT + HANG_MARGIN + 15
 
 
 def suite_cmd(*args: str) -> list[str]:
@@ -43,7 +46,7 @@ def run_suite(spawn, tmp_path, *args: str, name: str = 'suite') -> dict:
     summary_file = tmp_path / f'{name}.json'
     proc = spawn(suite_cmd(*args, '--summary-json', str(summary_file), '--timeout',
                            str(RUN_TIMEOUT), '-q'), name=name, env=child_env(spawn.env))
-    assert proc.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(proc)
+    assert spawn.wait(proc, RUN_WAIT) == 0, spawn.output(proc)
     return json.loads(summary_file.read_text())
 
 
@@ -125,7 +128,7 @@ def test_domain_id_option_is_used(spawn, tmp_path, ros_domain):
                            '--summary-json', str(summary_file), '--timeout', str(RUN_TIMEOUT),
                            '-q'),
                  name='suite', env=env)
-    assert proc.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(proc)
+    assert spawn.wait(proc, RUN_WAIT) == 0, spawn.output(proc)
     summary = json.loads(summary_file.read_text())
     assert summary['domain_id'] == ros_domain
     assert summary['apexes_analysed'] == 2
@@ -140,14 +143,14 @@ def test_second_suite_in_the_same_domain_is_refused(spawn, tmp_path):
     assert wait_for_text(spawn, first, '10/40 apexes analysed', RUN_TIMEOUT)
     second = spawn(suite_cmd('--hops', '40', '--release-height', '1.2', '-q',
                              '--timeout', str(RUN_TIMEOUT)), name='second', env=env)
-    assert second.wait(timeout=60) == 2, spawn.output(second)
+    assert spawn.wait(second, 60) == 2, spawn.output(second)
     out = spawn.output(second)
     errors = [line for line in out.splitlines() if 'error' in line]
     domain = spawn.env['ROS_DOMAIN_ID']
     assert len(errors) == 1 and f'domain {domain}' in errors[0] and 'simulator' in errors[0] \
         and '--domain-id' in errors[0], out
     assert 'Traceback' not in out
-    assert first.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(first)
+    assert spawn.wait(first, RUN_WAIT) == 0, spawn.output(first)
     summary = json.loads(first_file.read_text())
     assert summary['status'] == 'done' and summary['S'] is not None
     assert summary['apexes_analysed'] == 40
@@ -165,7 +168,7 @@ def test_ctrl_c_stops_every_process_and_writes_summary(spawn, tmp_path):
     assert wait_for_text(spawn, proc, '10/5000 apexes analysed', RUN_TIMEOUT), \
         spawn.output(proc)
     proc.send_signal(2)
-    assert proc.wait(timeout=60) == 130, spawn.output(proc)
+    assert spawn.wait(proc, 60) == 130, spawn.output(proc)
     out = spawn.output(proc)
     assert 'Traceback' not in out
     summary = json.loads(summary_file.read_text())
@@ -186,11 +189,12 @@ def test_second_ctrl_c_during_a_composed_shutdown_is_no_traceback(spawn, tmp_pat
     # Both arrive while the runner stops the container (the first starts that stop).
     proc.send_signal(2)
     proc.send_signal(2)
-    assert proc.wait(timeout=60) == 130, spawn.output(proc)
+    assert spawn.wait(proc, 60) == 130, spawn.output(proc)
     assert 'Traceback' not in spawn.output(proc)
     assert json.loads(summary_file.read_text())['status'] == 'interrupted'
 
 
+@pytest.mark.serial
 def test_realtime_run_reports_its_deadlines(spawn, tmp_path):
     """Realtime, separate processes: the run ends with S and the loop's deadline accounting."""
     summary = run_suite(spawn, tmp_path, '--mode', 'realtime', '--hops', '24',
@@ -237,7 +241,7 @@ def test_bad_input_is_one_line_and_exit_2_before_anything_starts(spawn, tmp_path
     logs = tmp_path / 'logs'
     proc = spawn(suite_cmd(*args, '--log-dir', str(logs)), name='suite_bad',
                  env=child_env(spawn.env))
-    assert proc.wait(timeout=60) == 2
+    assert spawn.wait(proc, 60) == 2
     out = spawn.output(proc)
     assert 'Traceback' not in out
     errors = [line for line in out.splitlines() if 'error' in line]

@@ -18,8 +18,11 @@ pytest.importorskip('rclpy')
 from _foxglove_client import FoxgloveClient  # noqa: E402
 from _suite_helpers import child_env, wait_for_text  # noqa: E402
 from hop_ros.interfaces import EVENT_TOPIC  # noqa: E402
+from hop_ros.suite.cli import HANG_MARGIN  # noqa: E402
 
-RUN_TIMEOUT = 90.0
+RUN_TIMEOUT = 90.0      # [s] the runner's own bound
+# Past the runner's watchdog, which dumps its stacks if it hangs beyond its bound.
+RUN_WAIT = RUN_TIMEOUT + HANG_MARGIN + 15
 
 
 def suite(*args: str) -> list[str]:
@@ -46,7 +49,7 @@ def test_foxglove_option_serves_the_run(spawn, tmp_path):
     finally:
         client.close()
     assert wait_for_text(spawn, run, 'apexes analysed', RUN_TIMEOUT)
-    assert run.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(run)
+    assert spawn.wait(run, RUN_WAIT) == 0, spawn.output(run)
 
 
 def test_touchdown_trigger_live_slope_matches_offline(spawn, tmp_path):
@@ -54,7 +57,7 @@ def test_touchdown_trigger_live_slope_matches_offline(spawn, tmp_path):
     run = spawn(suite('--hops', '24', '--perturb-every', '3', '--trigger', 'touchdown',
                       '--composed', '--summary-json', str(summary_file), '-q'),
                 name='suite', env=child_env(spawn.env))
-    assert run.wait(timeout=RUN_TIMEOUT + 30) == 0, spawn.output(run)
+    assert spawn.wait(run, RUN_WAIT) == 0, spawn.output(run)
     summary = json.loads(summary_file.read_text())
     assert summary['trigger'] == 'touchdown'
     assert summary['parameters']['activation_pattern']['trigger'] == 'touchdown'
