@@ -137,3 +137,6 @@ ACTIVATION_SOURCES = ('stamped', 'auto', 'latest')
 COMMAND_FORMS = ('joint_state', 'float64_multi_array')
 EXECUTORS = ('events', 'single')
 COMPRESSIONS = ('none', 'zstd', 'lz4')
+# The player's replay order, as `ros2 bag play --message-order`: by log (receive) time, or by
+# publish (send) time.
+MESSAGE_ORDERS = ('received', 'sent')

@@ -13,6 +13,7 @@ gets one line per damaged file. Decoding uses ``mcap-ros2-support`` with the sto
 
 from __future__ import annotations
 
+import heapq
 import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -163,6 +164,25 @@ def read_bag(path: str | os.PathLike, topics: Iterable[str] | None = None, *,
                     f'({scan.good_bytes} bytes) are readable: run "hop-ros bag recover '
                     f'{layout.dir}"')
     return _iter_files(checks, topic_list, skip_damaged, layout.dir)
+
+
+# rosbag2's player reorders within a read-ahead queue of this many messages (its default).
+READ_AHEAD = 1000
+
+
+def in_publish_order(messages: Iterable[BagMessage],
+                     read_ahead: int = READ_AHEAD) -> Iterator[BagMessage]:
+    """``messages`` (in log-time order) reordered by publish time within a window of
+    ``read_ahead`` messages, as ``ros2 bag play --message-order sent`` does: a sample a
+    recorder received late (by a repair after a late match) goes back before the newer ones it
+    was logged after. Equal publish times keep their log order."""
+    heap: list[tuple[int, int, BagMessage]] = []
+    for seq, msg in enumerate(messages):
+        heapq.heappush(heap, (msg.publish_time_ns, seq, msg))
+        if len(heap) > read_ahead:
+            yield heapq.heappop(heap)[2]
+    while heap:
+        yield heapq.heappop(heap)[2]
 
 
 def _iter_files(checks: list[FileCheck], topics: list[str] | None, skip_damaged: Warn | None,

@@ -7,10 +7,13 @@ history, unless ``qos_depth`` is set): a subscriber slower than the replay slows
 instead of losing messages. A damaged chunk is skipped with one warning. With ``clock`` > 0
 the player publishes ``/clock`` at that rate with the playback time (the bag's log time), so
 nodes with ``use_sim_time`` follow the bag; a recorded ``/clock`` topic is then not replayed,
-so there is one time source. The bytes published are the recorded CDR bytes, never re-serialized.
+so there is one time source. ``message_order`` ``sent`` replays and paces by publish time
+instead of log time, as ``ros2 bag play --message-order sent`` does. The bytes published are the
+recorded CDR bytes, never re-serialized.
 
     player BAG [--rate R] [--loop] [--topics T ...] [--start-offset S] [--clock HZ]
-               [--delay S] [--wait-for-subscribers N] [--allow-truncated] [--ros-args ...]
+               [--delay S] [--wait-for-subscribers N] [--allow-truncated]
+               [--message-order received|sent] [--ros-args ...]
 """
 
 from __future__ import annotations
@@ -28,10 +31,11 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 
 from hop_ros.bag.errors import BagError
 from hop_ros.bag.metadata import replay_qos
-from hop_ros.bag.reader import TopicSpec, bag_topics, read_bag
+from hop_ros.bag.reader import TopicSpec, bag_topics, in_publish_order, read_bag
 from hop_ros.bag.typesupport import import_message_type
-from hop_ros.interfaces import CLOCK_TOPIC, PLAYER
-from hop_ros.nodes.common import check_parameter_overrides, descriptor, flush, profile
+from hop_ros.interfaces import CLOCK_TOPIC, MESSAGE_ORDERS, PLAYER
+from hop_ros.nodes.common import (check_parameter_overrides, declare_string, descriptor, flush,
+                                  profile)
 
 # A KEEP_ALL writer refuses a sample while its history is full of unacknowledged ones: wait
 # this long, then offer it again (the subscriber is catching up).
@@ -55,7 +59,8 @@ class Player(Node):
         check_parameter_overrides(self)
         p = {n: self.get_parameter(n).value for n in (
             'bag', 'rate', 'loop', 'topics', 'start_offset', 'clock', 'delay',
-            'wait_for_subscribers', 'wait_timeout', 'allow_truncated', 'qos_depth')}
+            'wait_for_subscribers', 'wait_timeout', 'allow_truncated', 'qos_depth',
+            'message_order')}
         if not p['bag']:
             raise BagError('parameter bag is empty: expected a bag directory or .mcap file')
         self.p = p
@@ -105,6 +110,8 @@ class Player(Node):
             'replay the readable prefix of files a killed recorder left unfinished'))
         self.declare_parameter('qos_depth', 0, d('publisher depth (0 = as recorded)',
                                                  ints=(0, 1_000_000)))
+        declare_string(self, 'message_order', MESSAGE_ORDERS[0],
+                       'replay by log (received) or publish (sent) time', choices=MESSAGE_ORDERS)
 
     def _add_publisher(self, spec: TopicSpec) -> None:
         try:
@@ -148,6 +155,9 @@ class Player(Node):
         messages = read_bag(self.p['bag'], topics=topics,
                             allow_truncated=self.p['allow_truncated'],
                             skip_damaged=self._warn_once)
+        by_sent = self.p['message_order'] == 'sent'
+        if by_sent:
+            messages = in_publish_order(messages)
         start_ns = None
         first_ns = None
         wall0 = 0.0
@@ -157,19 +167,20 @@ class Player(Node):
         for msg in messages:
             if not rclpy.ok():
                 break
+            t_ns = msg.publish_time_ns if by_sent else msg.log_time_ns
             if first_ns is None:
-                first_ns = msg.log_time_ns
+                first_ns = t_ns
                 start_ns = first_ns + int(self.p['start_offset'] * 1e9)
                 wall0 = time.monotonic()
                 next_clock = wall0
-            if msg.log_time_ns < start_ns:
+            if t_ns < start_ns:
                 continue
-            target = wall0 + (msg.log_time_ns - start_ns) / 1e9 / rate
+            target = wall0 + (t_ns - start_ns) / 1e9 / rate
             while True:
                 now = time.monotonic()
                 if clock_period is not None and now >= next_clock:
                     # Playback time never passes the message still to be published.
-                    self._publish_clock(min(msg.log_time_ns,
+                    self._publish_clock(min(t_ns,
                                             start_ns + int((now - wall0) * rate * 1e9)))
                     next_clock += clock_period
                     if next_clock < now:
@@ -180,7 +191,7 @@ class Player(Node):
                 time.sleep(max(0.0, wake - now))
             if clock_period is not None:
                 # The clock never runs behind a message it is about to carry.
-                self._publish_clock(msg.log_time_ns)
+                self._publish_clock(t_ns)
             self._publish(self._pubs[msg.topic], msg.data)
             sent += 1
         return sent
@@ -227,6 +238,7 @@ def _parse_cli(argv: Sequence[str]) -> list:
     parser.add_argument('--wait-timeout', type=float)
     parser.add_argument('--allow-truncated', action='store_true', default=None)
     parser.add_argument('--qos-depth', type=int)
+    parser.add_argument('--message-order', choices=MESSAGE_ORDERS)
     args = parser.parse_args(argv)
     return [Parameter(name, value=value) for name, value in vars(args).items()
             if value is not None]

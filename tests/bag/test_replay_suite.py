@@ -57,9 +57,9 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
     suite = spawn([sys.executable, '-m', 'hop_ros.suite', *SUITE_ARGS, '--domain-id',
                    str(ros_domain), '--summary-json', str(summary_file), '-q',
                    '--timeout', '100'], name='suite', env=child_env)
-    assert suite.wait(timeout=120) == 0, spawn.output(suite)
+    assert spawn.wait(suite, 120) == 0, spawn.output(suite)
     rec.send_signal(2)
-    assert rec.wait(timeout=20) == 0, spawn.output(rec)
+    assert spawn.wait(rec, 20) == 0, spawn.output(rec)
     summary = json.loads(summary_file.read_text())
     assert summary['S'] is not None, summary['status']
     period = int(round(summary['parameters']['simulator']['control_period'] * 1e9))
@@ -109,12 +109,13 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
     node.create_subscription(Float64MultiArray, RETURN_MAP_TOPIC,
                              lambda m: replayed.append(list(m.data)), profile(EVENT_QOS))
     assert wait_for(lambda: node.count_publishers(RETURN_MAP_TOPIC) >= 1, 20, spin=executor)
+    # In publish order: an event the recorder got by repair is logged after newer ones.
     player = spawn([sys.executable, '-m', 'hop_ros.nodes.player', str(bag), '--topics',
-                    '/hopper/apex_event', '--rate', '5', '--wait-for-subscribers', '1'],
-                   name='player', env=child_env)
+                    '/hopper/apex_event', '--rate', '5', '--message-order', 'sent',
+                    '--wait-for-subscribers', '1'], name='player', env=child_env)
     assert wait_for(lambda: len(replayed) >= len(live) or analysis.poll() is not None,
                     60, spin=executor), spawn.output(analysis) + spawn.output(player)
-    assert player.wait(timeout=30) == 0, spawn.output(player)
+    assert spawn.wait(player, 30) == 0, spawn.output(player)
     assert replayed == live
     executor.shutdown()
     node.destroy_node()
