@@ -46,9 +46,9 @@ def test_foreign_ros2_control_loop_gets_the_muscle_force(tools, node_proc, spawn
         assert tools.wait_output(spawn, actuator, 'actuator ready', executor=executor)
         activation.publish(Float64(data=0.75))
         # The activation travels on its own topic; the first answer that uses it marks it in.
-        probe = JointState(name=['hip', 'hopper'], position=[0.3, 0.97], velocity=[0.0, -0.6])
+        probe = JointState(name=['hip', 'hopper'], position=[0.3, 0.98], velocity=[0.0, -0.5])
         law = MuscleLaw('linear', 'hill')
-        want_probe = law.force(0.75, 0.97, -0.6)
+        want_probe = law.force(0.75, 0.98, -0.5)
         assert tools.spin_until(executor, lambda: commands and commands[-1] == [want_probe]
                                 or (states.publish(probe) or False))
         commands.clear()
@@ -56,8 +56,12 @@ def test_foreign_ros2_control_loop_gets_the_muscle_force(tools, node_proc, spawn
             # Another joint first: the actuator must pick its joint by name.
             states.publish(JointState(name=['hip', 'hopper'], position=[0.3, y],
                                       velocity=[5.0, v], effort=[0.0, 0.0]))
-        assert tools.spin_until(executor, lambda: len(commands) >= len(STATES))
-        assert commands == [[law.force(0.75, y, v)] for y, v in STATES]
+        expected = [[law.force(0.75, y, v)] for y, v in STATES]
+        assert want_probe not in [e[0] for e in expected]
+        assert tools.spin_until(executor, lambda: commands[-len(STATES):] == expected), commands
+        # Before them, only the answers to probes that were still in flight when the first
+        # answer with the activation came back.
+        assert all(c == [want_probe] for c in commands[:-len(STATES)]), commands
     finally:
         executor.remove_node(node)
         node.destroy_node()
