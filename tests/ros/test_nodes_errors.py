@@ -178,6 +178,7 @@ def test_killed_actuator_stalls_then_resumes(tools, node_proc, spawn, observer):
     assert sim.poll() is None
 
 
+@pytest.mark.serial
 def test_realtime_mode_runs_on_wall_clock(tools, ros_context):
     """Realtime: paced by a timer, the held force used when late; ends at max_sim_time."""
     sim = SimulatorNode(context=ros_context, parameter_overrides=[

@@ -10,6 +10,7 @@ from __future__ import annotations
 import pytest
 
 pytest.importorskip('rclpy')
+pytestmark = pytest.mark.serial      # realtime loops: never beside another worker's processes
 
 
 def test_realtime_without_an_actuator_is_a_clear_error_not_a_fall(tools, node_proc, spawn,
