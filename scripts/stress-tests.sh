@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The stress gate: run tests/ros and tests/bag ROUNDS times (default 5) while one core is kept
-# busy by a hog this script starts and ends by its PID; print "N passed, N failed" per round.
+# The stress gate: run tests/ros and tests/bag ROUNDS times (default 5) as scripts/test.sh runs
+# them (two pytest-xdist workers, then the serial tests alone; HOP_ROS_TEST_WORKERS=0: one
+# process) while one core is kept busy by a hog this script starts and ends by its PID; print
+# "N passed, N failed" per round.
 # Usage: bash scripts/stress-tests.sh [ROUNDS] [pytest args...]
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -15,16 +17,22 @@ timeout -k 5 7200 "$root/.venv/bin/python" -c 'while True: pass' &
 hog=$!
 log=
 trap 'kill "$hog" 2>/dev/null; wait "$hog" 2>/dev/null; rm -f "$log"' EXIT
-# Ctrl-C or a TERM ends every round, not only the one running (pytest stops its processes).
+# Ctrl-C reaches every process of the job, pytest too, and ends every round, not only the one
+# running; a TERM to this script alone takes effect once the running round has ended.
 trap 'exit 130' INT
 trap 'exit 143' TERM
 
 total_failed=0
 for round in $(seq 1 "$rounds"); do
   log=$(mktemp)
-  "$root/.venv/bin/python" -m pytest tests/ros tests/bag -q -p no:cacheprovider "$@" >"$log" 2>&1
-  passed=$(grep -Eo '[0-9]+ passed' "$log" | tail -1 | cut -d' ' -f1)
-  failed=$(grep -Eo '[0-9]+ (failed|error)' "$log" | awk '{s+=$1} END {print s+0}')
+  bash "$root/scripts/test.sh" tests/ros tests/bag "$@" >"$log" 2>&1
+  rc=$?
+  # test.sh's last line sums its runs: "test: N failed, N passed, N skipped, N errors in ...".
+  summary=$(tail -n 1 "$log")
+  passed=$(grep -Eo '[0-9]+ passed' <<<"$summary" | cut -d' ' -f1)
+  failed=$(grep -Eo '[0-9]+ (failed|errors?)' <<<"$summary" | awk '{s+=$1} END {print s+0}')
+  # A round that failed without counting a failure (setup, a crash of pytest) is one failure.
+  [ "$rc" -eq 0 ] || [ "$failed" -gt 0 ] || failed=1
   echo "round $round: ${passed:-0} passed, ${failed:-0} failed"
   if [ "${failed:-0}" -gt 0 ]; then
     grep -E '^(FAILED|ERROR) ' "$log" | sed 's/^/  /'
