@@ -84,7 +84,7 @@ class SimulatorNode(Node):
         self._wall0 = 0.0       # realtime: the schedule's origin (moved back by slips)
         self._started = 0.0     # when stepping began
         self._counts = (0, 0)                    # state subscribers, command publishers
-        self._clock_listeners = 0
+        self._clock_on = False   # /clock is published from its first listener on
 
         self._info = run_info.new_run(
             self.get_fully_qualified_name(), mode=self._mode, control_period=self._ts,
@@ -139,7 +139,10 @@ class SimulatorNode(Node):
     def _supervise(self) -> None:
         if self.phase == FINISHED:
             return
-        self._clock_listeners = self._clock_pub.get_subscription_count()
+        # Once on, it stays on: a recorder beside a run lost 118 consecutive /clock samples
+        # (while every state came) when this count read 0 for a moment, mid-run, on a busy
+        # machine; a publish nobody reads costs little.
+        self._clock_on = self._clock_on or self._clock_pub.get_subscription_count() > 0
         counts = (self._state_pub.get_subscription_count(),
                   self._command_sub.get_publisher_count())
         appeared = counts[0] > self._counts[0] or counts[1] > self._counts[1]
@@ -326,9 +329,9 @@ class SimulatorNode(Node):
             if on_ground(self._y, self._v, self._L0) else 0.0
         self._state_pub.publish(msg)
         self._sent = [self._sent[-1], (self.step, time.monotonic())]
-        # After the state, so it is off the critical path; skipped while nobody listens (the
-        # supervisor refreshes the count at 50 Hz).
-        if self._clock_listeners:
+        # After the state, so it is off the critical path; skipped until somebody listens (the
+        # supervisor looks at 50 Hz).
+        if self._clock_on:
             stamp = self._clock_msg.clock
             stamp.sec, stamp.nanosec = sec, nanosec
             self._clock_pub.publish(self._clock_msg)
