@@ -31,9 +31,11 @@ phase() {  # NAME PYTEST-ARGS...: one run, its output shown and kept; its status
   return "$code"
 }
 status=0
-phase parallel -n "$workers" --dist loadfile -m 'not serial' "$@" || status=1
+phase parallel -n "$workers" --dist loadfile -m 'not serial' "$@" || status=$?
+# 2-4: interrupted, an internal error, a usage error: no second run.
+case "$status" in 2|3|4) exit "$status";; esac
 echo "test: the serial tests, alone"
-phase serial -m serial "$@" || status=1
+phase serial -m serial "$@" || status=$?
 declare -A total=([passed]=0 [failed]=0 [skipped]=0 [errors]=0)
 for name in parallel serial; do
   line=$(tail -n 1 "$logs/$name")

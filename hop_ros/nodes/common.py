@@ -328,14 +328,20 @@ def exit_with_parent() -> None:
 
 def flush(node, timeout: float = 2.0, durable_only: bool = False) -> None:
     """Wait (bounded) until every reader has acknowledged what ``node`` published (with
-    ``durable_only``: on its transient-local topics)."""
+    ``durable_only``: on its transient-local topics), the durable topics first."""
     import time
 
     from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy
+
+    def durable(publisher) -> bool:
+        return publisher.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
     end = time.monotonic() + timeout
-    for publisher in node.publishers:
-        if durable_only and publisher.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+    # The events first: a recorder far behind on the 1 kHz states would otherwise use up the
+    # whole bound on them, and the process would go with the run's last events unacknowledged
+    # (a stress round's recorder lacked the last two apexes).
+    for publisher in sorted(node.publishers, key=lambda p: not durable(p)):
+        if durable_only and not durable(publisher):
             continue
         left = end - time.monotonic()
         if left <= 0:
