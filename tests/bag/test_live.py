@@ -78,7 +78,10 @@ def test_record_live_round_trip(spawn, child_env, ros_context, tmp_path, sig, co
     assert spawn.wait(proc, 20) == 0, spawn.output(proc)
     got = {t: [] for t in TOPICS}
     decoded_positions = []
-    for m in read_bag(out):
+    # In publish order: a durable topic's first samples can come by repair (the recorder's
+    # reader matched this writer after the writer matched it), so they are logged after newer
+    # ones (a stress round: /hopper/apex).
+    for m in sorted(read_bag(out), key=lambda m: m.publish_time_ns):
         got[m.topic].append(m.data)
         if m.topic == '/hopper/state' and len(decoded_positions) < 5:
             decoded_positions.append(list(m.decode().position))
