@@ -90,21 +90,27 @@ def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: f
 
 def stop_all(procs: Sequence[subprocess.Popen], sigint_timeout: float = 5.0,
              sigterm_timeout: float = 3.0, kill_timeout: float = 3.0,
-             first: int = signal.SIGINT) -> list[int | None]:
+             first: int | Sequence[int] = signal.SIGINT) -> list[int | None]:
     """:func:`stop` for several processes at once: each step signals every group that is left
     (in the given order), then waits for all of them, so stopping N takes as long as the slowest
-    one, not the sum. ``first=signal.SIGTERM`` skips SIGINT: for processes that may still be
-    starting, which SIGINT would interrupt with a KeyboardInterrupt traceback mid-import."""
-    left = list(procs)
-    held: dict[str, tuple[int, int]] = {}
+    one, not the sum. ``first`` (one signal, or one per process) is where a process enters the
+    escalation: ``signal.SIGTERM`` skips SIGINT, for a process that may still be starting, which
+    SIGINT would interrupt with a KeyboardInterrupt traceback mid-import."""
     steps = ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
              (signal.SIGKILL, kill_timeout))
-    for sig, timeout in steps[[s for s, _ in steps].index(first):]:
-        if sig != signal.SIGINT:
-            # After death nothing tells whose files they were: look while they still hold them.
-            for proc in left:
+    order = [s for s, _ in steps]
+    firsts = [first] * len(procs) if isinstance(first, int) else list(first)
+    entry = {id(p): order.index(f) for p, f in zip(procs, firsts, strict=True)}
+    left = list(procs)
+    held: dict[str, tuple[int, int]] = {}
+    for i in range(min(entry.values(), default=len(steps)), len(steps)):
+        timeout = steps[i][1]
+        signals = {id(p): order[max(i, entry[id(p)])] for p in left}
+        # After death nothing tells whose files they were: look while they still hold them.
+        for proc in left:
+            if signals[id(proc)] != signal.SIGINT:
                 held.update(held_shm_files(proc.pid))
-        left = [p for p in left if _signal_group(p, sig)]
+        left = [p for p in left if _signal_group(p, signals[id(p)])]
         deadline = time.monotonic() + timeout
         for proc in left:
             try:

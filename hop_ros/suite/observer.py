@@ -96,14 +96,18 @@ class RunObserver:
         if self.own_groups:
             return None
         node = self.node
-        names = {name for name, ns in node.get_node_names_and_namespaces()
-                 if ns == node.get_namespace()}
-        if SIMULATOR in names:
+        if SIMULATOR in self.nodes_up():
             return f'{node.get_namespace().rstrip("/")}/{SIMULATOR}'
         publishers = node.get_publishers_info_by_topic(node.resolve_topic_name(STATE_TOPIC))
         if publishers:
             return f'{publishers[0].node_namespace.rstrip("/")}/{publishers[0].node_name}'
         return None
+
+    def nodes_up(self) -> set[str]:
+        """The names of the nodes in our namespace that the graph shows (discovery may lag)."""
+        node = self.node
+        return {name for name, ns in node.get_node_names_and_namespaces()
+                if ns == node.get_namespace()}
 
     def outcome(self) -> dict | None:
         """The simulator's final report (its run description's ``result``) once it ended."""

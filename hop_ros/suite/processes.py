@@ -16,7 +16,7 @@ import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Collection
 
 from hop_ros import rosenv
 from hop_ros.interfaces import (ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, BRIDGE, SIMULATOR,
@@ -129,13 +129,16 @@ class Children:
     def pids(self) -> dict[str, int]:
         return {c.name: c.proc.pid for c in self.children}
 
-    def stop_all(self, starting: bool = False) -> dict[str, int | None]:
+    def stop_all(self, up: Collection[str]) -> dict[str, int | None]:
         """Signal every child (the simulator first), then wait for all of them together.
-        ``starting``: they may not be up yet, so SIGTERM, not SIGINT (rosenv.stop_all)."""
+        A child whose node is ``up`` (in the graph: past its imports) gets Ctrl-C; one that may
+        still be starting gets SIGTERM, which SIGINT would interrupt mid-import with a
+        KeyboardInterrupt traceback (rosenv.stop_all)."""
         order = {name: i for i, name in enumerate(STOP_ORDER + (COMPOSED,))}
         children = sorted(self.children, key=lambda c: order.get(c.name, 0))
         codes = rosenv.stop_all([c.proc for c in children],
-                                first=signal.SIGTERM if starting else signal.SIGINT)
+                                first=[signal.SIGINT if c.name in up else signal.SIGTERM
+                                       for c in children])
         for child in children:
             if child.proc.stdin is not None:
                 child.proc.stdin.close()

@@ -112,7 +112,7 @@ class SuiteRun:
                 status, reason = self._wait()
         finally:
             summary['pids'] = self.children.pids()
-            summary['exit_codes'] = self.children.stop_all(starting=self._stop_starting)
+            summary['exit_codes'] = self.children.stop_all(self._up())
             # What the nodes published until they stopped (the last pairs may be in flight).
             executor.spin_once(timeout_sec=0.0)
             fill_results(summary, observer, cfg.control_period)
@@ -120,6 +120,14 @@ class SuiteRun:
         summary['status'] = reason
         summary['wall_time'] = time.monotonic() - self.t_start
         return status, summary
+
+    def _up(self) -> set[str]:
+        """Which children are past their imports: those whose nodes the graph shows. With
+        another run in the domain its nodes carry the same names, so none count."""
+        if self._stop_starting:
+            return set()
+        names = self.observer.nodes_up()
+        return names | ({COMPOSED} if names & set(LOOP_NODES) else set())
 
     def _domain_taken(self, other: str) -> tuple[int, str]:
         namespace = self.cfg.namespace or '/'

@@ -53,10 +53,7 @@ def _parent(pid: int) -> int | None:
 LAUNCHERS = ['python -m', 'composed', 'ros2 run']
 
 
-@pytest.mark.parametrize('launcher', LAUNCHERS)
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
-                         ids=['SIGINT', 'SIGTERM', 'SIGKILL'])
-def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
+def launcher_env(spawn, launcher: str) -> dict[str, str]:
     env = child_env(spawn.env)
     if launcher == 'ros2 run':
         if not ros2_run_available():
@@ -66,21 +63,57 @@ def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
         # The `python -m` launcher even where ros2 exists: hide it from this run.
         env['PATH'] = os.pathsep.join(p for p in env.get('PATH', '').split(os.pathsep)
                                       if not os.path.exists(os.path.join(p, 'ros2')))
+    return env
+
+
+def start_suite(spawn, launcher: str):
     args = ['--hops', '5000', '--timeout', str(RUN_TIMEOUT)]
     if launcher == 'composed':
         args.append('--composed')
-    runner = spawn([sys.executable, '-m', 'hop_ros.suite', *args], name='suite', env=env)
-    # Once the loop steps (the simulator's start gate passed, so every node is up).
-    assert wait_for_text(spawn, runner, 'lockstep started', RUN_TIMEOUT), spawn.output(runner)
-    assert f', {launcher}' in spawn.output(runner)
-    run = descendants(runner.pid)
-    # Four nodes (and under `ros2 run` a wrapper each), or the one composed process.
-    assert len(run) == {'python -m': 4, 'composed': 1, 'ros2 run': 8}[launcher], run
-    os.kill(runner.pid, sig)
+    return spawn([sys.executable, '-m', 'hop_ros.suite', *args], name='suite',
+                 env=launcher_env(spawn, launcher))
+
+
+def wait_gone(run: set[int], sig: signal.Signals) -> None:
     deadline = time.monotonic() + GONE_WITHIN
     while any(rosenv.alive(p) for p in run) and time.monotonic() < deadline:
         time.sleep(0.05)
     left = sorted(p for p in run if rosenv.alive(p))
     assert not left, f'still running {GONE_WITHIN} s after {sig.name}: {left}'
+
+
+# Four nodes (and under `ros2 run` a wrapper each), or the one composed process.
+RUN_PROCESSES = {'python -m': 4, 'composed': 1, 'ros2 run': 8}
+
+
+@pytest.mark.parametrize('launcher', LAUNCHERS)
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
+                         ids=['SIGINT', 'SIGTERM', 'SIGKILL'])
+def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
+    runner = start_suite(spawn, launcher)
+    # Once the loop steps (the simulator's start gate passed: the actuator and the pattern node
+    # are up; the analysis node may still be importing).
+    assert wait_for_text(spawn, runner, 'lockstep started', RUN_TIMEOUT), spawn.output(runner)
+    assert f', {launcher}' in spawn.output(runner)
+    run = descendants(runner.pid)
+    assert len(run) == RUN_PROCESSES[launcher], run
+    os.kill(runner.pid, sig)
+    wait_gone(run, sig)
     assert spawn.wait(runner, 60) == EXPECTED_EXIT[sig]
     assert 'Traceback' not in spawn.output(runner)
+
+
+@pytest.mark.parametrize('launcher', ['python -m', 'ros2 run'])
+def test_ctrl_c_while_the_nodes_start_is_clean(spawn, launcher):
+    """Ctrl-C as soon as the nodes are spawned, while they import (numpy, scipy, rclpy): they
+    stop without a KeyboardInterrupt traceback, and none is left."""
+    runner = start_suite(spawn, launcher)
+    deadline = time.monotonic() + RUN_TIMEOUT
+    while (len(run := descendants(runner.pid)) < RUN_PROCESSES[launcher]
+           and runner.poll() is None and time.monotonic() < deadline):
+        time.sleep(0.01)
+    assert len(run) == RUN_PROCESSES[launcher], (run, spawn.output(runner))
+    os.kill(runner.pid, signal.SIGINT)
+    wait_gone(run, signal.SIGINT)
+    assert spawn.wait(runner, 60) == EXPECTED_EXIT[signal.SIGINT]
+    assert 'Traceback' not in spawn.output(runner), spawn.output(runner)
