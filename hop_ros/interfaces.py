@@ -92,9 +92,12 @@ class Qos:
 STATE_QOS = Qos(depth=1000)
 # One answer per state: a deep queue would only hold stale answers the simulator ignores.
 COMMAND_QOS = Qos(depth=10)
+# How many steps ahead activation_pattern may publish (its `lead_steps`; the suite in realtime
+# uses REALTIME_LEAD of hop_ros.suite.config).
+MAX_LEAD_STEPS = 200
 # The activation for the coming steps: durable, so an actuator whose subscription matches a
-# moment after the pattern node published still gets the value for its state.
-ACTIVATION_STAMPED_QOS = Qos(depth=16, transient_local=True)
+# moment after the pattern node published still gets the value for its state (all of a lead).
+ACTIVATION_STAMPED_QOS = Qos(depth=MAX_LEAD_STEPS + 16, transient_local=True)
 # Events (apex, release, pairs, return map) are rare and each one matters: durable, and deep
 # enough to hold a whole run's, so a subscriber that joins late (a recorder, a viewer, the
 # suite's own observer) still receives every event since the start. A run of the suite is

@@ -232,15 +232,15 @@ def held_shm_files(pgid: int | None = None) -> dict[str, tuple[int, int]]:
     return files
 
 
-def clean_shm(files: Mapping[str, tuple[int, int]]) -> int:
+def clean_shm(files: Mapping[str, tuple[int, int]]) -> list[str]:
     """Remove those of ``files`` (:func:`held_shm_files` of a group taken before it was killed)
     that the killed processes left: still the same file (not one made anew under that name),
     ours, and mapped or held open by no live process -- so a file another participant uses, or
     anybody else's, is never touched. Segments of a dead process are otherwise only reclaimed
-    by ``fastdds shm clean`` (which needs psutil). Returns how many went.
+    by ``fastdds shm clean`` (which needs psutil). Returns the paths it removed.
     """
     in_use = set(held_shm_files().values())
-    removed = 0
+    removed = []
     # Segments before their lock files, as Fast DDS itself removes them.
     for path in sorted(files, key=lambda p: p.endswith('_el')):
         ident = files[path]
@@ -252,7 +252,7 @@ def clean_shm(files: Mapping[str, tuple[int, int]]) -> int:
             continue
         try:
             os.unlink(path)
-            removed += 1
+            removed.append(path)
         except OSError:
             pass
     return removed

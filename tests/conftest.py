@@ -21,6 +21,11 @@ from hop_ros import rosenv  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def pytest_collection_modifyitems(config, items):
+    """Tests that SIGKILL talking participants go last (a stable sort keeps the rest's order)."""
+    items.sort(key=lambda item: item.get_closest_marker('kills_participants') is not None)
+
+
 @pytest.fixture
 def ros_domain(monkeypatch) -> int:
     """A domain id of this test's own, also set in os.environ for in-process rclpy contexts."""

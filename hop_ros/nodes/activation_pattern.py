@@ -7,6 +7,9 @@ time of a step, from the ``hopper/state`` stamps, never the wall clock.
 
 The value for step k+1 goes out on ``muscle/activation_stamped`` as soon as state k arrives (a
 whole round trip before the actuator needs it), and on ``muscle/activation`` when it changes.
+With ``lead_steps`` N > 1 the values up to step k+N go out too, computed with the events known
+so far and re-sent when a later event changes them: a realtime actuator, which cannot wait,
+still has the value for its state when this node falls a few steps behind.
 An apex or touch-down inside step k is predicted with the simulator's own closed-form step
 (:func:`hop_ros.model.hopper.hold_step`, bit for bit: in flight the motion does not depend on
 the force); the simulator's ``hopper/apex_event`` confirms apexes and announces releases.
@@ -33,13 +36,13 @@ from hop_ros.model.trigger import TRIGGERS, PatternClock
 from hop_ros.interfaces import (ACTIVATION_JOINT, ACTIVATION_STAMPED_QOS,
                                 ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
                                 APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC, HOPPER_JOINT,
-                                RELEASE_EVENT, STATE_QOS, STATE_TOPIC)
-from hop_ros.nodes.common import (StartupError, changed_values, choice_error, declare_string,
-                                  profile, stamp_ns)
+                                MAX_LEAD_STEPS, RELEASE_EVENT, STATE_QOS, STATE_TOPIC)
+from hop_ros.nodes.common import (StartupError, changed_values, choice_error, declare_int,
+                                  declare_string, profile, stamp_ns)
 from hop_ros.nodes.model_params import declare_model_params
 from hop_ros.paths import pattern_path
 
-KEEP = 16           # published values remembered (steps)
+KEEP = MAX_LEAD_STEPS + 16   # published values remembered (steps)
 KEEP_EVENTS = 8     # events remembered (to re-time a pattern set at runtime)
 TOUCHDOWN_EVENT = 'touchdown'
 # Events a flight step's look-ahead finds (hold_step's codes), by the clock's names.
@@ -64,6 +67,12 @@ class ActivationPatternNode(Node):
             'What restarts the pattern: apex (the paper), touchdown (the stance always sees the '
             'same stretch), or clock (a free clock with the nominal cycle period).',
             choices=TRIGGERS, read_only=True)
+        self._lead = declare_int(
+            self, 'lead_steps', 1, 1, MAX_LEAD_STEPS,
+            'How many steps ahead of the latest state the stamped activation is published. 1 '
+            'is exact (lockstep); N > 1 also sends the values up to N steps ahead, with the '
+            'events known so far, and re-sends those a later event changes (realtime).',
+            read_only=True)
         # The simulator's physics, for the event prediction (the same params_file and values).
         self._params = declare_model_params(self, read_only=True)
         self._p, self._L0 = self._params.as_array(), self._params.L0
@@ -80,6 +89,8 @@ class ActivationPatternNode(Node):
 
         self._ts_ns: int | None = None
         self._last_state_ns: int | None = None
+        self._looked_ahead_ns: int | None = None   # the latest state whose step was predicted
+        self._top_ns: int | None = None            # the furthest step published ahead
         self._published: OrderedDict[int, float] = OrderedDict()
         self._last_plain: float | None = None
         # The events the clock was given (kind, time, applies from), to re-time a new pattern.
@@ -132,6 +143,8 @@ class ActivationPatternNode(Node):
                                                            params=self._params)
             for event in self._events:
                 self._pattern_clock.event(*event)
+            if self._last_state_ns is not None:
+                self._republish_from(self._last_state_ns + (self._ts_ns or 0) + 1)
             self.get_logger().info(f'now replaying {self._describe()}')
 
     # -- the simulation clock ---------------------------------------------------------------
@@ -160,8 +173,21 @@ class ActivationPatternNode(Node):
         self._last_state_ns = ns
         if ns not in self._published:
             self._publish(ns)
-        if self._ts_ns is not None and ns + self._ts_ns not in self._published:
-            self._look_ahead(ns, float(msg.position[i]), float(msg.velocity[i]))
+        ts = self._ts_ns
+        if ts is None:
+            self._publish_level(self._value(ns))
+            return
+        if self._looked_ahead_ns is None or ns > self._looked_ahead_ns:
+            # Once per state (a re-sent probe state is not news).
+            self._looked_ahead_ns = ns
+            if self._predict(ns, float(msg.position[i]), float(msg.velocity[i])):
+                self._republish_from(ns + ts)
+        top = ns + self._lead * ts
+        start = ns + ts if self._top_ns is None else max(ns + ts, self._top_ns + ts)
+        for key in range(start, top + 1, ts):
+            self._publish(key)
+        self._top_ns = max(top, self._top_ns or top)
+        self._publish_level(self._value(ns + ts))
 
     def _on_event(self, msg: JointState) -> None:
         if not msg.name or not msg.position:
@@ -170,35 +196,44 @@ class ActivationPatternNode(Node):
         if msg.name[0] == RELEASE_EVENT:
             t = self._time(ns)
             self._event(RELEASE_EVENT, t, t)
-            if ns in self._published:
-                self._publish(ns)   # the pre-reset value went out already: correct it
+            self._republish_from(ns)   # pre-reset values that went out already: correct them
         elif msg.name[0] == APEX_EVENT:
             ts = self._ts_ns or 1
             # Predicted from the state already (counted once) unless this is news.
-            if self._event(APEX_EVENT, ns / 1e9, self._time((ns // ts + 1) * ts)) \
-                    and not self._warned_unpredicted:
+            if not self._event(APEX_EVENT, ns / 1e9, self._time((ns // ts + 1) * ts)):
+                return
+            self._republish_from((ns // ts + 1) * ts)
+            if not self._warned_unpredicted:
                 self._warned_unpredicted = True
                 self.get_logger().warning(
                     f'apex at t = {ns / 1e9:.9f} s was not predicted from state and force: is '
                     f'params_file the same as the simulator\'s? Adopting the announced apex '
                     f'(ns resolution)')
 
-    def _look_ahead(self, ns: int, y: float, v: float) -> None:
-        """From state k, publish the activation for step k+1 (before the simulator needs it)."""
-        nxt = ns + self._ts_ns
-        if not on_ground(y, v, self._L0):
-            # In flight the step up to its apex or touch-down does not depend on the force:
-            # hold_step with any force yields the simulator's event times bit for bit. (An apex
-            # after a take-off inside the same step would need a hop under g*Ts^2/2 high; the
-            # announced event covers it.)
-            _, _, n = hold_step(y, v, 0.0, self._ts_ns / 1e9, self._p, self._ev)
-            for j in range(n):
-                kind = PREDICTED.get(int(self._ev[j, 0]))
-                if kind is not None:
-                    self._event(kind, self._time(ns) + float(self._ev[j, 1]), self._time(nxt))
-                if kind == TOUCHDOWN_EVENT:
-                    break   # what follows in the step is stance, which the force decides
-        self._publish(nxt)
+    def _predict(self, ns: int, y: float, v: float) -> bool:
+        """The events inside step k, from state k; True if one moved the pattern from k+1 on."""
+        if on_ground(y, v, self._L0):
+            return False
+        # In flight the step up to its apex or touch-down does not depend on the force:
+        # hold_step with any force yields the simulator's event times bit for bit. (An apex
+        # after a take-off inside the same step would need a hop under g*Ts^2/2 high; the
+        # announced event covers it.)
+        moved = False
+        _, _, n = hold_step(y, v, 0.0, self._ts_ns / 1e9, self._p, self._ev)
+        for j in range(n):
+            kind = PREDICTED.get(int(self._ev[j, 0]))
+            if kind is not None:
+                moved |= self._event(kind, self._time(ns) + float(self._ev[j, 1]),
+                                     self._time(ns + self._ts_ns))
+            if kind == TOUCHDOWN_EVENT:
+                break   # what follows in the step is stance, which the force decides
+        return moved
+
+    def _republish_from(self, ns: int) -> None:
+        """Re-send the values already published for step ``ns`` on that an event changed."""
+        for key in [k for k in self._published if k >= ns]:
+            if self._value(key) != self._published[key]:
+                self._publish(key)
 
     def _value(self, ns: int) -> float:
         return self._pattern_clock.activation(self._time(ns))
@@ -210,9 +245,11 @@ class ActivationPatternNode(Node):
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
         msg.position[0] = a
         self._stamped_pub.publish(msg)
+
+    def _publish_level(self, a: float) -> None:
+        """muscle/activation: the level for the coming step, sent when it changes (the exact
+        per-step values, also those ahead, are on the stamped topic and in muscle/force)."""
         if a != self._last_plain:
-            # muscle/activation is a level: a value is sent when it changes (the exact
-            # per-step values are on the stamped topic and in muscle/force.position).
             self._last_plain = a
             self._pub.publish(Float64(data=a))
 

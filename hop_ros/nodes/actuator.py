@@ -11,7 +11,8 @@ simulator: any source of state works.
 The activation ``a`` (``activation_source``): the value stamped for the state's own step on
 ``muscle/activation_stamped`` (published a step ahead by activation_pattern), waiting at most
 ``activation_timeout`` for it (``stamped``; ``auto``: only while that topic has a publisher), or
-the latest valid ``muscle/activation`` (``latest``). ``activation_timeout`` 0 never waits: what a
+the latest valid ``muscle/activation`` (``latest``); a state whose value does not come in time is
+answered with the previous answer's activation. ``activation_timeout`` 0 never waits: what a
 realtime loop needs. See msg_docs/muscle_activation_stamped.md.
 """
 
@@ -29,7 +30,8 @@ from std_msgs.msg import Float64
 
 from hop_ros.interfaces import (ACTIVATION_SOURCES, ACTIVATION_STAMPED_QOS,
                                 ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC, COMMAND_FORMS,
-                                COMMAND_QOS, HOPPER_JOINT, STATE_QOS, STATE_TOPIC)
+                                COMMAND_QOS, HOPPER_JOINT, MAX_LEAD_STEPS, STATE_QOS,
+                                STATE_TOPIC)
 from hop_ros.model.errors import ModelInputError
 from hop_ros.model.muscle import LAWS, MuscleLaw
 from hop_ros.nodes.command import command_topic, command_type, fill_command, new_command
@@ -37,13 +39,17 @@ from hop_ros.nodes.common import (StartupError, changed_values, choice_error, de
                                   declare_string, profile, stamp_ns)
 from hop_ros.nodes.model_params import declare_model_params, model_params
 
-STAMPED_KEEP = 64  # stamped activations remembered (a few steps ahead/behind is plenty)
+# Stamped activations remembered: a whole lead ahead, and a few steps behind.
+STAMPED_KEEP = MAX_LEAD_STEPS + 64
 
 
 class ActuatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('actuator', **kwargs)
+        # First: destroy_node() reads them, also after a constructor that raised.
+        self.answers = 0
+        self.fallbacks = 0   # answers given with the previous activation, not their step's own
         declare_string(self, 'fl_model', 'hill', 'Force-length law Fl.', choices=LAWS)
         declare_string(self, 'fv_model', 'hill', 'Force-velocity law Fv.', choices=LAWS)
         self._base = declare_model_params(self, read_only=False)
@@ -54,10 +60,10 @@ class ActuatorNode(Node):
             f'a publisher; latest: the latest {ACTIVATION_TOPIC}.', choices=ACTIVATION_SOURCES)
         self._timeout = declare_float(
             self, 'activation_timeout', 2.0, 0.0, 60.0,
-            'Longest wait [s] for the stamped activation of a state before the latest value '
-            'is used instead (0 = never wait: a realtime loop). Generous by default: on a '
-            'loaded machine a process can be descheduled for tens of ms, and a fallback '
-            'changes the physics of that step in lockstep.')
+            'Longest wait [s] for the stamped activation of a state before the previous '
+            "answer's activation is used instead (0 = never wait: a realtime loop). Generous "
+            'by default: on a loaded machine a process can be descheduled for tens of ms, and '
+            'a fallback changes the physics of that step in lockstep.')
         self._activation = declare_float(
             self, 'initial_activation', 0.0, 0.0, 1.0,
             'Activation used until the first valid activation message.', read_only=True)
@@ -86,7 +92,6 @@ class ActuatorNode(Node):
         self._stamped: OrderedDict[int, float] = OrderedDict()
         self._pending: JointState | None = None   # a state waiting for its activation
         self._pending_deadline = 0.0
-        self.answers = 0
 
         self._command = new_command(self._form)
         self._command_pub = self.create_publisher(command_type(self._form), topic,
@@ -172,7 +177,6 @@ class ActuatorNode(Node):
         self._stamped.move_to_end(ns)
         while len(self._stamped) > STAMPED_KEEP:
             self._stamped.popitem(last=False)
-        self._activation = a
         pending = self._pending
         if pending is not None and stamp_ns(pending.header.stamp) == ns:
             self._pending = None
@@ -205,16 +209,18 @@ class ActuatorNode(Node):
             if a is not None:
                 self._answer(msg, a)
                 return
-            if self._timeout > 0.0 and (self._source == 'stamped'
-                                        or self._stamped_sub.get_publisher_count() > 0):
-                pending = self._pending
-                if pending is not None:
-                    if pending.header.stamp == msg.header.stamp:
-                        return   # the same state re-sent: still waiting for its activation
-                    self._answer_late()
-                self._pending = msg
-                self._pending_deadline = time.monotonic() + self._timeout
-                return
+            if self._source == 'stamped' or self._stamped_sub.get_publisher_count() > 0:
+                if self._timeout == 0.0:
+                    self.fallbacks += 1   # a realtime answer without its step's own activation
+                else:
+                    pending = self._pending
+                    if pending is not None:
+                        if pending.header.stamp == msg.header.stamp:
+                            return   # the same state re-sent: still waiting for its activation
+                        self._answer_late()
+                    self._pending = msg
+                    self._pending_deadline = time.monotonic() + self._timeout
+                    return
         self._answer(msg, self._activation)
 
     def _check_pending(self) -> None:
@@ -223,19 +229,30 @@ class ActuatorNode(Node):
 
     def _answer_late(self) -> None:
         msg, self._pending = self._pending, None
+        self.fallbacks += 1
         self.get_logger().warning(
             f'no {ACTIVATION_STAMPED_TOPIC} for the state at t = '
             f'{stamp_ns(msg.header.stamp) / 1e9:.6f} s within {self._timeout:g} s; using the '
-            f'latest activation {self._activation:g}', throttle_duration_sec=2.0)
+            f'previous activation {self._activation:g}', throttle_duration_sec=2.0)
         self._answer(msg, self._activation)
 
     def _answer(self, state: JointState, a: float) -> None:
         i = self._joint_index(state)
         force = self._law.force(a, state.position[i], state.velocity[i])
+        # What a state without its own value gets: the activation of the step before (the
+        # latest stamped value may be one for a step ahead).
+        self._activation = a
         fill_command(self._command, self._form, force, a, state.header.stamp,
                      state.header.frame_id)
         self._command_pub.publish(self._command)
         self.answers += 1
+
+    def destroy_node(self) -> None:
+        if self.fallbacks:
+            self.get_logger().info(
+                f'{self.fallbacks} of {self.answers} answers used the previous activation: '
+                f"their step's own {ACTIVATION_STAMPED_TOPIC} had not arrived")
+        super().destroy_node()
 
 
 def main(args=None):

@@ -11,12 +11,19 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+import math
 from typing import Any
 
 from hop_ros.interfaces import (ACTIVATION_PATTERN, ACTUATOR, ANALYSIS, BRIDGE, LOOP_NODES,
-                                MAX_RUN_HOPS, SIMULATOR, VISUALIZER)
+                                MAX_LEAD_STEPS, MAX_RUN_HOPS, SIMULATOR, VISUALIZER)
 
 PROBE_TIMEOUT = 20.0   # [s] the simulator's start_timeout: no actuator answer -> a clear error
+# [s] Realtime: how far ahead the pattern node publishes. The actuator cannot wait for a value,
+# and beside a busy core the pattern node falls behind by tens of ms. Measured there (24 hops,
+# offline S -0.26): with a lead of one step, 8-24 % of the answers lacked their own activation
+# and S was -0.36 ... 0.42; with 100 ms, 10 of 12 runs had the lockstep S, -0.2603 (only the
+# first flight's steps, where the force does nothing, lacked a value), two -0.366 and -0.258.
+REALTIME_LEAD = 0.1
 
 
 class UsageError(Exception):
@@ -104,6 +111,11 @@ def make_config(args) -> SuiteConfig:
         node_params=params, extra_params=extras)
 
 
+def lead_steps(control_period: float) -> int:
+    """The pattern node's lead in realtime: REALTIME_LEAD in steps, within its range."""
+    return min(MAX_LEAD_STEPS, max(1, math.ceil(REALTIME_LEAD / control_period - 1e-9)))
+
+
 def node_parameters(args, pattern_file: Path, release: float,
                     halfwidth: float) -> dict[str, dict[str, Any]]:
     """Each node's parameters: the suite's choices, then the user's ``-p NODE.NAME=VALUE``."""
@@ -122,7 +134,8 @@ def node_parameters(args, pattern_file: Path, release: float,
                    'activation_source': 'auto' if realtime else 'stamped',
                    'activation_timeout': 0.0 if realtime else 2.0},
         ACTIVATION_PATTERN: {'pattern_file': str(pattern_file), 'fl_model': args.fl,
-                             'fv_model': args.fv, 'trigger': args.trigger},
+                             'fv_model': args.fv, 'trigger': args.trigger,
+                             'lead_steps': lead_steps(args.control_period) if realtime else 1},
         ANALYSIS: {'output': str(args.record.resolve()) if args.record else '',
                    'compression': args.compression, 'min_pairs': int(args.min_pairs),
                    'fit_halfwidth': float(halfwidth)},

@@ -7,6 +7,8 @@ benchmark runs them) for the rest, which is quicker to start.
 
 from __future__ import annotations
 
+import collections
+
 import numpy as np
 import pytest
 
@@ -14,21 +16,26 @@ rclpy = pytest.importorskip('rclpy')
 
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from hop_ros.model.batch import sampled_hops, simulate_cycles  # noqa: E402
 from hop_ros.nodes.activation_pattern import ActivationPatternNode  # noqa: E402
 from hop_ros.nodes.actuator import ActuatorNode  # noqa: E402
-from hop_ros.interfaces import RESET_SERVICE  # noqa: E402
+from hop_ros.interfaces import (ACTIVATION_STAMPED_QOS, ACTIVATION_STAMPED_TOPIC,  # noqa: E402
+                                RESET_SERVICE)
+from hop_ros.nodes.common import profile, stamp_ns  # noqa: E402
 from hop_ros.nodes.simulator import SimulatorNode  # noqa: E402
+from hop_ros.suite.config import lead_steps  # noqa: E402
 
 TS = 1e-3
 N_HOPS = 12
 
 
 def run_composed(tools, context, fl, fv, pattern, release=1.1, n_hops=N_HOPS, reset_after=None,
-                 reset_height=None):
-    """One lockstep run in this process; returns (apex heights, observer, simulator)."""
+                 reset_height=None, lead=1, stamped=None):
+    """One lockstep run in this process; returns (apex heights, observer, simulator).
+    ``stamped``: a list that receives every (stamp, activation) the pattern node sends."""
     WAIT, spin_until = tools.WAIT, tools.spin_until
     sim = SimulatorNode(context=context, parameter_overrides=[
         Parameter('release_height', value=release), Parameter('max_hops', value=n_hops),
@@ -36,8 +43,13 @@ def run_composed(tools, context, fl, fv, pattern, release=1.1, n_hops=N_HOPS, re
     act = ActuatorNode(context=context, parameter_overrides=[
         Parameter('fl_model', value=fl), Parameter('fv_model', value=fv)])
     pat = ActivationPatternNode(context=context, parameter_overrides=[
-        Parameter('pattern_file', value=str(pattern))])
+        Parameter('pattern_file', value=str(pattern)), Parameter('lead_steps', value=lead)])
     obs = tools.Observer(context)
+    if stamped is not None:
+        obs.create_subscription(
+            JointState, ACTIVATION_STAMPED_TOPIC,
+            lambda m: stamped.append((stamp_ns(m.header.stamp), m.position[0])),
+            profile(ACTIVATION_STAMPED_QOS))
     executor = EventsExecutor(context=context)
     nodes = (sim, act, pat, obs)
     for node in nodes:
@@ -55,13 +67,20 @@ def run_composed(tools, context, fl, fv, pattern, release=1.1, n_hops=N_HOPS, re
         assert sim.phase == 'finished', f'run did not finish within {WAIT} s (step {sim.step})'
         # The last events are in flight to the observer still.
         spin_until(executor, lambda: len(obs.apexes) >= n_hops
-                   and sum(e[0] == 'apex' for e in obs.events) >= n_hops, timeout=5.0)
+                   and sum(e[0] == 'apex' for e in obs.events) >= n_hops
+                   and (stamped is None or _lead_received(obs, stamped, lead)), timeout=5.0)
         return np.array([h for _, h in sim.apexes]), obs, sim
     finally:
         for node in nodes:
             executor.remove_node(node)
             node.destroy_node()
         executor.shutdown()
+
+
+def _lead_received(obs, stamped, lead: int) -> bool:
+    """The value for the step ``lead`` after the last state has arrived."""
+    return bool(obs.states and stamped) and \
+        max(ns for ns, _ in stamped) >= max(ns for ns, *_ in obs.states) + lead * round(TS * 1e9)
 
 
 def test_multiprocess_lockstep_equals_sampled_mode(tools, node_proc, spawn, observer,
@@ -130,6 +149,32 @@ def test_lockstep_is_deterministic(tools, ros_context, pattern_file):
     assert obs1.apexes == obs2.apexes
     # The forces answered per step are the same too (the activation used for every step).
     assert obs1.forces == obs2.forces
+
+
+def test_a_lead_sends_values_ahead_and_changes_no_hop(tools, ros_context, pattern_file):
+    """The lead the suite uses in realtime: the values up to N steps ahead of the latest state
+    go out, those an apex changes are sent again, and the last value sent for every step is
+    the lead-1 value, so the hops are the same bit for bit."""
+    lead = lead_steps(TS)
+    assert lead > 1
+    pattern = pattern_file('hill', 'hill')
+    exact: list[tuple[int, float]] = []
+    ahead: list[tuple[int, float]] = []
+    first, _, _ = run_composed(tools, ros_context, 'hill', 'hill', pattern, stamped=exact)
+    second, obs, sim = run_composed(tools, ros_context, 'hill', 'hill', pattern, lead=lead,
+                                    stamped=ahead)
+    assert np.array_equal(first, second)
+    last_state = max(ns for ns, *_ in obs.states)
+    ts_ns = round(TS * 1e9)
+    assert max(ns for ns, _ in ahead) == last_state + lead * ts_ns
+    final = dict(ahead)
+    assert all(final[ns] == a for ns, a in dict(exact).items())
+    # Every apex re-times the pattern: the values already out after it are sent again.
+    sent_twice = {ns for ns, n in collections.Counter(ns for ns, _ in ahead).items() if n > 1}
+    # (The values re-sent after the last apex may be in flight when the run ends.)
+    apexes = [ns for kind, _, ns in obs.events if kind == 'apex'][:-1]
+    assert apexes and all(any(0 < ns - t <= (lead + 1) * ts_ns for ns in sent_twice)
+                          for t in apexes), (sorted(sent_twice), apexes)
 
 
 def test_fv_constant_full_activation_composed(tools, ros_context, pattern_file):

@@ -10,6 +10,7 @@ those of these files that are still the same file and that no live process holds
 from __future__ import annotations
 
 import os
+import signal
 import textwrap
 import time
 import uuid
@@ -17,6 +18,10 @@ import uuid
 import pytest
 
 pytest.importorskip('rclpy')
+# A participant SIGKILLed while it talks can leave ports whose locks stall, for a while, the
+# participants that come next on the machine (on Jazzy a new one did not get ready within
+# 30 s, and a peer crashed): never beside another test, and after all the others.
+pytestmark = [pytest.mark.serial, pytest.mark.kills_participants]
 
 from hop_ros import rosenv  # noqa: E402
 
@@ -123,13 +128,18 @@ def test_sigkill_cleanup_removes_only_what_the_killed_group_left(spawn, tmp_path
     live_files = held([live.pid])
     hung_files = held([hung.pid])
 
-    status = rosenv.stop(hung, sigint_timeout=0.5, sigterm_timeout=0.5)
-    assert status == -9                      # it had to be killed
+    # rosenv.stop's last step, SIGKILL, taken step by step: so that what rosenv removed can be
+    # told from what Fast DDS itself does to a port whose listener died holding its lock (it
+    # may replace that file, which would look like a removal here).
+    snapshot = rosenv.held_shm_files(hung.pid)
+    assert set(hung_files) <= set(snapshot)
+    os.killpg(hung.pid, signal.SIGKILL)
+    assert hung.wait(10) == -9
+    removed = rosenv.clean_shm(snapshot)
 
     for path in unrelated_files:
         assert os.path.exists(path), f'{path}: an unheld file of nobody we know was removed'
-    for path, ident in live_files.items():
-        assert same_file(path, ident), f'{path}: a file of a live participant was removed'
+    assert not set(removed) & set(live_files), 'a file of the live participant was removed'
     held_now = held()
     left = {p for p, ident in hung_files.items() if same_file(p, ident)}
     assert left <= set(held_now), f'the killed node left {sorted(left - set(held_now))}'
