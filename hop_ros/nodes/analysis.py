@@ -25,7 +25,7 @@ from hop_ros.interfaces import (ANALYSIS, APEX_TOPIC, COMPRESSIONS, EVENT_KINDS,
                                 EVENT_TOPIC, PAIRS_TOPIC, RETURN_MAP_FIELDS, RETURN_MAP_TOPIC,
                                 TOPIC_TYPES)
 from hop_ros.nodes.common import (check_parameter_overrides, declare_float, declare_int,
-                                  declare_string, profile, stamp_ns)
+                                  declare_string, profile, rcl_error, stamp_ns)
 
 BAG_POLL_PERIOD = 0.5  # [s] wall time; only bounds how long a written apex waits in a chunk
 
@@ -115,14 +115,12 @@ class AnalysisNode(Node):
     def _take_delivered(self) -> None:
         """What DDS delivered but no callback has run for yet goes into the bag (and the pairs)
         before it closes: a stop signal ends the spin with such messages still queued."""
-        # Imported here, as the player does: Jazzy's rclpy does not re-export RCLError.
-        from rclpy.impl.implementation_singleton import rclpy_implementation
         try:
             for sub, callback in self._raw_subscriptions:
                 with sub.handle:
                     while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
                         callback(taken[0])
-        except rclpy_implementation.RCLError as exc:
+        except rcl_error() as exc:
             # A context already shut down: what the callbacks wrote is still closed properly.
             self.get_logger().warning(f'messages still queued at the stop not taken: {exc}')
 

@@ -204,6 +204,13 @@ def executor_option(rest: Sequence[str]) -> tuple[dict, str]:
                        f'{"|".join(EXECUTORS)} before --ros-args')
 
 
+def rcl_error() -> type[Exception]:
+    """rclpy's C-extension error (a writer's backpressure, a context shut down): re-exported
+    in no module common to Jazzy and Kilted."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    return rclpy_implementation.RCLError
+
+
 def user_errors() -> tuple[type[BaseException], ...]:
     """Exceptions that are a user's mistake (a value, a file): one log line, exit status 2."""
     from rclpy.exceptions import ParameterException

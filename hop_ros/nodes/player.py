@@ -35,7 +35,7 @@ from hop_ros.bag.reader import TopicSpec, bag_topics, in_publish_order, read_bag
 from hop_ros.bag.typesupport import import_message_type
 from hop_ros.interfaces import CLOCK_TOPIC, MESSAGE_ORDERS, PLAYER
 from hop_ros.nodes.common import (check_parameter_overrides, declare_string, descriptor, flush,
-                                  profile)
+                                  profile, rcl_error)
 
 # A KEEP_ALL writer refuses a sample while its history is full of unacknowledged ones: wait
 # this long, then offer it again (the subscriber is catching up).
@@ -203,13 +203,11 @@ class Player(Node):
 
     @staticmethod
     def _publish(pub, data: bytes) -> None:
-        # The C extension's error; rclpy re-exports it in no module common to Jazzy and Kilted.
-        from rclpy.impl.implementation_singleton import rclpy_implementation
         while True:
             try:
                 pub.publish(data)
                 return
-            except rclpy_implementation.RCLError:
+            except rcl_error():
                 # Backpressure of a KEEP_ALL writer, not a failure: offer it again shortly.
                 if not rclpy.ok():
                     return

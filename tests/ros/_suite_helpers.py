@@ -9,6 +9,15 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
+RUN_TIMEOUT = 90.0      # [s] a suite runner's own bound (--timeout) in the tests
+
+
+def run_wait(timeout: float = RUN_TIMEOUT) -> float:
+    """How long a test waits for a runner with ``--timeout`` ``timeout``: past its watchdog,
+    which dumps its stacks if it hangs beyond its bound."""
+    from hop_ros.suite.cli import HANG_MARGIN
+
+    return timeout + HANG_MARGIN + 15
 
 
 def spin_until(executor, predicate, timeout: float = 30.0, step: float = 0.02) -> bool:

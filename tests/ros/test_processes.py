@@ -16,11 +16,10 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from _suite_helpers import child_env, wait_for_text  # noqa: E402
+from _suite_helpers import RUN_TIMEOUT, child_env, wait_for_text  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
 from hop_ros.suite.processes import ros2_run_available  # noqa: E402
 
-RUN_TIMEOUT = 90.0
 GONE_WITHIN = 5.0    # [s] the bound the issue sets; a bounded wait, not a measurement
 EXPECTED_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 130, signal.SIGKILL: -signal.SIGKILL}
 

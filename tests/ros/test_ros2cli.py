@@ -33,14 +33,13 @@ from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from _suite_helpers import spin_until  # noqa: E402
+from _suite_helpers import run_wait, spin_until  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
 from hop_ros.interfaces import (ACTIVATION_STAMPED_TOPIC, APEX_TOPIC, COMMAND_QOS,  # noqa: E402
                                 EVENT_QOS, EVENT_TOPIC, FORCE_TOPIC, HOPPER_JOINT,
                                 RELEASE_EVENT, RESET_SERVICE, RESET_SERVICE_TYPE, STATE_QOS,
                                 STATE_TOPIC)
 from hop_ros.nodes.common import profile, stamp_ns  # noqa: E402
-from hop_ros.suite.cli import HANG_MARGIN  # noqa: E402
 from test_packaging import node_executables  # noqa: E402
 
 WAIT = 60.0          # [s] bound of any wait on a condition (start-up, discovery, a message)
@@ -408,7 +407,7 @@ def test_suite_with_ros2_on_path_runs_its_nodes_by_ros2_run_and_finishes_with_S(
     proc = cli.start('hop-ros', 'suite', '--hops', '12', '--perturb-every', '3',
                      '--summary-json', str(summary_file), '--log-dir', str(tmp_path / 'logs'),
                      '--timeout', str(timeout), '-q', name='suite')
-    assert cli.spawn.wait(proc, timeout + HANG_MARGIN + 15) == 0, cli.output(proc)
+    assert cli.spawn.wait(proc, run_wait(timeout)) == 0, cli.output(proc)
     summary = json.loads(summary_file.read_text())
     assert summary['launcher'] == 'ros2 run'
     assert summary['status'] == 'done', summary.get('reason')

@@ -15,15 +15,13 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from _suite_helpers import child_env, pattern_for, wait_for_text  # noqa: E402
-from hop_ros.suite.cli import HANG_MARGIN  # noqa: E402
+from _suite_helpers import (RUN_TIMEOUT, child_env, pattern_for, run_wait,  # noqa: E402
+                            wait_for_text)
 from hop_ros.suite.processes import ros2_run_available  # noqa: E402
 
 TOLERANCE_S = 0.05      # live S vs offline S of the sampled model (issue 3)
 CONTROL_PERIOD = 1e-3
-RUN_TIMEOUT = 90.0      # [s] the runner's own bound
-# Past the runner's watchdog, which dumps its stacks if it hangs beyond its bound.
-RUN_WAIT = RUN_TIMEOUT + HANG_MARGIN + 15
+RUN_WAIT = run_wait()
 
 
 def suite_cmd(*args: str) -> list[str]:

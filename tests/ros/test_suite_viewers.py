@@ -16,13 +16,10 @@ import pytest
 pytest.importorskip('rclpy')
 
 from _foxglove_client import FoxgloveClient  # noqa: E402
-from _suite_helpers import child_env, wait_for_text  # noqa: E402
+from _suite_helpers import RUN_TIMEOUT, child_env, run_wait, wait_for_text  # noqa: E402
 from hop_ros.interfaces import EVENT_TOPIC  # noqa: E402
-from hop_ros.suite.cli import HANG_MARGIN  # noqa: E402
 
-RUN_TIMEOUT = 90.0      # [s] the runner's own bound
-# Past the runner's watchdog, which dumps its stacks if it hangs beyond its bound.
-RUN_WAIT = RUN_TIMEOUT + HANG_MARGIN + 15
+RUN_WAIT = run_wait()
 
 
 def suite(*args: str) -> list[str]:
