@@ -7,6 +7,7 @@ Used by the ``spawn`` fixture (tests/conftest.py) and by module-scoped fixtures
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -45,14 +46,14 @@ class Spawner:
     def wait(self, proc: subprocess.Popen, timeout: float) -> int:
         """``proc``'s exit status; a child still running after ``timeout`` s fails the test
         with its output, after SIGABRT has made it print its stacks."""
-        import signal
-
         import pytest
 
         try:
             return proc.wait(timeout)
         except subprocess.TimeoutExpired:
             pass
+        # An abort leaves its Fast DDS files as a SIGKILL does: teardown removes them.
+        self.killed_files.update(rosenv.held_shm_files(proc.pid))
         try:
             os.kill(proc.pid, signal.SIGABRT)
             proc.wait(10)
@@ -64,8 +65,6 @@ class Spawner:
     def kill(self, proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
         """SIGKILL ``proc``'s process group, as a crash would, and remove the Fast DDS files
         it leaves (looked up while it still holds them: nothing tells afterwards)."""
-        import signal
-
         held = rosenv.held_shm_files(proc.pid)
         try:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -85,7 +84,7 @@ class Spawner:
         for proc, _ in reversed(self.procs):
             held = rosenv.held_shm_files(proc.pid) if proc.poll() is None else {}
             codes.append(rosenv.stop(proc))
-            if codes[-1] == -9:
+            if codes[-1] in (-signal.SIGKILL, -signal.SIGABRT):
                 self.killed_files.update(held)
         rosenv.clean_shm(self.killed_files)
         return codes[::-1]
