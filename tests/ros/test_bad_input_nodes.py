@@ -47,8 +47,9 @@ def bad_files(tmp_path):
     return paths
 
 
-def one_error_line(tools, spawn, proc):
-    status = tools.wait_exit(proc, timeout=30.0)
+def one_error_line(spawn, proc):
+    # spawn.wait: a node still running after 30 s fails the test with its stacks (SIGABRT).
+    status = spawn.wait(proc, 30.0)
     out = spawn.output(proc)
     errors = [line for line in out.splitlines() if 'ERROR' in line or 'error' in line]
     assert status == 2, out[-3000:]
@@ -69,10 +70,10 @@ def one_error_line(tools, spawn, proc):
     ('simulator', 'params_file', 'binary', ['not a text file']),
     ('simulator', 'params_file', 'bomb_params', ['alias']),
 ])
-def test_hostile_file_at_startup_is_one_line_exit_2(tools, node_proc, spawn, bad_files, node,
-                                                    param, file, expected):
+def test_hostile_file_at_startup_is_one_line_exit_2(node_proc, spawn, bad_files, node, param,
+                                                    file, expected):
     path = bad_files[file]
-    line = one_error_line(tools, spawn, node_proc(node, '-p', f'{param}:={path}'))
+    line = one_error_line(spawn, node_proc(node, '-p', f'{param}:={path}'))
     for text in [str(path), *expected]:
         assert text in line, line
 
@@ -180,7 +181,7 @@ def test_undeclared_parameter_override_is_refused(tools, node_proc, spawn, tmp_p
         args = ['--params-file', str(params)]
     args = [a.replace('BAG', str(tmp_path / 'bag')) for a in args]
     # (the recorder has no default parameter file)
-    line = one_error_line(tools, spawn, node_proc(node, *args, params_file=node != 'recorder'))
+    line = one_error_line(spawn, node_proc(node, *args, params_file=node != 'recorder'))
     assert 'not declared by' in line, line
     for text in expected:
         assert text in line, line
