@@ -333,9 +333,10 @@ def exit_with_parent() -> None:
     threading.Thread(target=watch, name='exit_with_parent', daemon=True).start()
 
 
-def flush(node, timeout: float = 2.0, durable_only: bool = False) -> None:
+def flush(node, timeout: float = 2.0, durable_only: bool = False) -> bool:
     """Wait (bounded) until every reader has acknowledged what ``node`` published (with
-    ``durable_only``: on its transient-local topics), the durable topics first."""
+    ``durable_only``: on its transient-local topics), the durable topics first; True if all
+    did within ``timeout``."""
     import time
 
     from rclpy.duration import Duration
@@ -351,9 +352,9 @@ def flush(node, timeout: float = 2.0, durable_only: bool = False) -> None:
         if durable_only and not durable(publisher):
             continue
         left = end - time.monotonic()
-        if left <= 0:
-            break
-        publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        if left <= 0 or not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+            return False
+    return True
 
 
 def one_line(exc: BaseException) -> str:

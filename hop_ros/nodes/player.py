@@ -4,7 +4,8 @@ Each topic is offered with the QoS its publishers offered when it was recorded (
 the recorded profile if all publishers agreed, else the default), typed by the schema stored in
 the bag's files. A reliable topic keeps every sample until each subscriber has it (KEEP_ALL
 history, unless ``qos_depth`` is set): a subscriber slower than the replay slows the replay
-instead of losing messages. A damaged chunk is skipped with one warning. With ``clock`` > 0
+instead of losing messages, and at the end the player waits (``wait_for_all_acked``, 5 s by
+default) until each has acknowledged the last ones, with one warning if one has not. A damaged chunk is skipped with one warning. With ``clock`` > 0
 the player publishes ``/clock`` at that rate with the playback time (the bag's log time), so
 nodes with ``use_sim_time`` follow the bag; a recorded ``/clock`` topic is then not replayed,
 so there is one time source. ``message_order`` ``sent`` replays and paces by publish time
@@ -13,12 +14,13 @@ recorded CDR bytes, never re-serialized.
 
     player BAG [--rate R] [--loop] [--topics T ...] [--start-offset S] [--clock HZ]
                [--delay S] [--wait-for-subscribers N] [--allow-truncated]
-               [--message-order received|sent] [--ros-args ...]
+               [--message-order received|sent] [--wait-for-all-acked MS] [--ros-args ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -40,6 +42,10 @@ from hop_ros.nodes.common import (check_parameter_overrides, declare_string, des
 # A KEEP_ALL writer refuses a sample while its history is full of unacknowledged ones: wait
 # this long, then offer it again (the subscriber is catching up).
 BACKPRESSURE_WAIT = 0.0005
+# At the end: how long reliable subscribers get to acknowledge the last messages by default
+# [ms] (rosbag2 waits not at all), and how often a wait looks at Ctrl-C [s].
+ACK_WAIT_MS = 5000
+ACK_SLICE = 0.1
 
 
 def publisher_qos(offers: list[dict], depth: int = 0) -> QoSProfile:
@@ -60,7 +66,7 @@ class Player(Node):
         p = {n: self.get_parameter(n).value for n in (
             'bag', 'rate', 'loop', 'topics', 'start_offset', 'clock', 'delay',
             'wait_for_subscribers', 'wait_timeout', 'allow_truncated', 'qos_depth',
-            'message_order')}
+            'message_order', 'wait_for_all_acked')}
         if not p['bag']:
             raise BagError('parameter bag is empty: expected a bag directory or .mcap file')
         self.p = p
@@ -110,6 +116,10 @@ class Player(Node):
             'replay the readable prefix of files a killed recorder left unfinished'))
         self.declare_parameter('qos_depth', 0, d('publisher depth (0 = as recorded)',
                                                  ints=(0, 1_000_000)))
+        self.declare_parameter('wait_for_all_acked', ACK_WAIT_MS, d(
+            'at the end, wait this long [ms] until every reliable subscriber has acknowledged '
+            'every message (0 = until they have, -1 = not at all), as ros2 bag play '
+            '--wait-for-all-acked', ints=(-1, 86_400_000)))
         declare_string(self, 'message_order', MESSAGE_ORDERS[0],
                        'replay by log (received) or publish (sent) time', choices=MESSAGE_ORDERS)
 
@@ -213,12 +223,27 @@ class Player(Node):
                     return
                 time.sleep(BACKPRESSURE_WAIT)
 
-    def finish(self, timeout: float = 5.0) -> None:
-        """Give reliable subscribers the chance to receive the last messages (bounded in total)."""
-        try:
-            flush(self, timeout)
-        except Exception:  # noqa: BLE001 - best-effort on the way out
-            pass
+    def finish(self) -> None:
+        """Give reliable subscribers the time ``wait_for_all_acked`` to receive the last
+        messages; one warning if some had not."""
+        ms = self.p['wait_for_all_acked']
+        if ms < 0:
+            return
+        end = math.inf if ms == 0 else time.monotonic() + ms / 1000
+        # In slices, so that Ctrl-C ends even an unbounded wait.
+        while rclpy.ok():
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            try:
+                if flush(self, min(left, ACK_SLICE)):
+                    return
+            except Exception:  # noqa: BLE001 - best-effort on the way out
+                return
+        if rclpy.ok():
+            self.get_logger().warning(
+                f'not every subscriber had acknowledged every message after {ms} ms: the last '
+                f'ones may not have arrived (--wait-for-all-acked MS; 0 waits until they have)')
 
 
 def _parse_cli(argv: Sequence[str]) -> list:
@@ -237,6 +262,7 @@ def _parse_cli(argv: Sequence[str]) -> list:
     parser.add_argument('--allow-truncated', action='store_true', default=None)
     parser.add_argument('--qos-depth', type=int)
     parser.add_argument('--message-order', choices=MESSAGE_ORDERS)
+    parser.add_argument('--wait-for-all-acked', type=int, metavar='MS')
     args = parser.parse_args(argv)
     return [Parameter(name, value=value) for name, value in vars(args).items()
             if value is not None]

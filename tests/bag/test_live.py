@@ -149,7 +149,9 @@ def _collector(node, topics, raw=True):
 
 
 def _player(spawn, child_env, bag, *args):
-    return spawn([sys.executable, '-m', 'hop_ros.nodes.player', str(bag), *args],
+    # Every message counts: the player waits until each one is acknowledged.
+    return spawn([sys.executable, '-m', 'hop_ros.nodes.player', str(bag),
+                  '--wait-for-all-acked', '0', *args],
                  name='player', env=child_env)
 
 

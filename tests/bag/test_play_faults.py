@@ -32,7 +32,10 @@ def _count(node, topic, type_name=None, raw=True):
 
 
 def _play(spawn, child_env, bag, *args):
-    return spawn([sys.executable, '-m', 'hop_ros.nodes.player', str(bag), *args],
+    # Every message counts here: the player waits until each one is acknowledged (beside a
+    # busy core it exited 0 after its default 5 s when this subscriber had 815 of 1,014).
+    return spawn([sys.executable, '-m', 'hop_ros.nodes.player', str(bag),
+                  '--wait-for-all-acked', '0', *args],
                  name='player', env=child_env)
 
 
