@@ -7,6 +7,7 @@
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 source "$root/scripts/setup.sh" || exit 1
+source "$root/scripts/counts.sh"
 cd "$root"
 rounds=${1:-5}
 shift || true
@@ -29,8 +30,8 @@ for round in $(seq 1 "$rounds"); do
   rc=$?
   # test.sh's last line sums its runs: "test: N failed, N passed, N skipped, N errors in ...".
   summary=$(tail -n 1 "$log")
-  passed=$(grep -Eo '[0-9]+ passed' <<<"$summary" | cut -d' ' -f1)
-  failed=$(grep -Eo '[0-9]+ (failed|errors?)' <<<"$summary" | awk '{s+=$1} END {print s+0}')
+  passed=$(pytest_count passed "$summary")
+  failed=$(( $(pytest_count failed "$summary") + $(pytest_count errors "$summary") ))
   # A round that failed without counting a failure (setup, a crash of pytest) is one failure.
   [ "$rc" -eq 0 ] || [ "$failed" -gt 0 ] || failed=1
   echo "round $round: ${passed:-0} passed, ${failed:-0} failed"

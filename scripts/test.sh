@@ -37,14 +37,12 @@ case "$status" in 2|3|4) exit "$status";; esac
 echo "test: the serial tests, alone"
 phase serial -m serial "$@" || status=$?
 declare -A total=([passed]=0 [failed]=0 [skipped]=0 [errors]=0)
+source "$root/scripts/counts.sh"
 for name in parallel serial; do
   line=$(tail -n 1 "$logs/$name")
-  for kind in passed failed skipped; do
-    n=$(grep -Eo "[0-9]+ $kind" <<<"$line" | cut -d' ' -f1 || true)
-    total[$kind]=$(( ${total[$kind]} + ${n:-0} ))
+  for kind in passed failed skipped errors; do
+    total[$kind]=$(( ${total[$kind]} + $(pytest_count "$kind" "$line") ))
   done
-  n=$(grep -Eo '[0-9]+ errors?' <<<"$line" | cut -d' ' -f1 || true)
-  total[errors]=$(( ${total[errors]} + ${n:-0} ))
 done
 echo "test: ${total[failed]} failed, ${total[passed]} passed, ${total[skipped]} skipped, ${total[errors]} errors in $(( SECONDS - start ))s"
 exit "$status"
