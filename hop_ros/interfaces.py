@@ -90,6 +90,9 @@ class Qos:
 # The per-step topics are volatile: a passive listener that joins late has no use for old
 # states. The depth is for listeners that drain slower than a burst of the loop (a recorder).
 STATE_QOS = Qos(depth=1000)
+# For a subscriber that acts on the newest sample only (a viewer; a pattern node with a lead,
+# which must not fall behind on old states): one not yet taken is replaced by the next.
+LATEST_ONLY_QOS = Qos(depth=1)
 # One answer per state: a deep queue would only hold stale answers the simulator ignores.
 COMMAND_QOS = Qos(depth=10)
 # How many steps ahead activation_pattern may publish (its `lead_steps`; the suite in realtime

@@ -162,7 +162,8 @@ class PatternClock:
     pattern time. It returns True if the event moved the pattern's anchor, False if this trigger
     ignores that kind (e.g. an apex under the clock) or the same event (same kind within
     ``match_tol`` seconds) is already known -- so an event both predicted and later announced is
-    counted once. A lockstep loop that learns of an event inside step k passes
+    counted once. A release forgets the events recorded to apply after it (predicted for a hop
+    that it ended). A lockstep loop that learns of an event inside step k passes
     ``applies_from = t_{k+1}``: that is exactly what ``hopper.sampled_hops_kernel`` does, so the
     live apex sequence and the offline sampled model agree bit for bit. Before any event the
     pattern runs from t = 0 (a release at 0). The latest ``keep`` anchors are remembered.
@@ -213,6 +214,9 @@ class PatternClock:
             return False
         if any(a[3] == code and abs(a[1] - t) <= self._tol for a in self._anchors):
             return False
+        if code == RELEASE:
+            # The hop ends here: events predicted to govern after it will not happen.
+            self._anchors = [a for a in self._anchors if a[0] <= start]
         self._anchors.append((start, new_t, new_s, code))
         self._anchors.sort(key=lambda a: (a[0], a[1]))
         if len(self._anchors) > self._keep:

@@ -9,15 +9,18 @@ The value for step k+1 goes out on ``muscle/activation_stamped`` as soon as stat
 whole round trip before the actuator needs it), and on ``muscle/activation`` when it changes.
 With ``lead_steps`` N > 1 the values up to step k+N go out too, computed with the events known
 so far and re-sent when a later event changes them: a realtime actuator, which cannot wait,
-still has the value for its state when this node falls a few steps behind.
-An apex or touch-down inside step k is predicted with the simulator's own closed-form step
-(:func:`hop_ros.model.hopper.hold_step`, bit for bit: in flight the motion does not depend on
-the force); the simulator's ``hopper/apex_event`` confirms apexes and announces releases.
+still has the value for its state when this node falls behind. Such a node takes the newest
+state only, so it never falls further behind than one state's work.
+The next apex or touch-down up to step k+N-1 is predicted with the simulator's own closed-form
+step (:func:`hop_ros.model.hopper.hold_step`, step after step from state k: bit for bit, as in
+flight the motion does not depend on the force); the simulator's ``hopper/apex_event`` confirms
+apexes and announces releases, and ``hopper/run_info`` gives the control period.
 Timing details and fallbacks: msg_docs/muscle_activation_stamped.md.
 """
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from pathlib import Path
 
@@ -26,7 +29,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 from hop_ros.model.activation import Pattern, load_pattern
 from hop_ros.model.errors import ModelInputError
@@ -36,7 +39,9 @@ from hop_ros.model.trigger import TRIGGERS, PatternClock
 from hop_ros.interfaces import (ACTIVATION_JOINT, ACTIVATION_STAMPED_QOS,
                                 ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
                                 APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC, HOPPER_JOINT,
-                                MAX_LEAD_STEPS, RELEASE_EVENT, STATE_QOS, STATE_TOPIC)
+                                LATEST_ONLY_QOS, MAX_LEAD_STEPS, RELEASE_EVENT, RUN_INFO_QOS,
+                                RUN_INFO_TOPIC, STATE_QOS, STATE_TOPIC)
+from hop_ros.nodes import run_info
 from hop_ros.nodes.common import (StartupError, changed_values, choice_error, declare_int,
                                   declare_string, profile, stamp_ns)
 from hop_ros.nodes.model_params import declare_model_params
@@ -88,7 +93,12 @@ class ActivationPatternNode(Node):
         hold_step(1.1, 0.0, 0.0, 1e-3, self._p, self._ev)   # compile/load now
 
         self._ts_ns: int | None = None
+        self._ts_announced = False   # from hopper/run_info, else inferred from the stamps
         self._last_state_ns: int | None = None
+        # The flight predicted so far: its states by step stamp, from the latest state on.
+        self._flight: OrderedDict[int, tuple[float, float]] = OrderedDict()
+        self._flight_open = False    # False once the flight's next event is predicted
+        self._release_ns: int | None = None
         self._looked_ahead_ns: int | None = None   # the latest state whose step was predicted
         self._top_ns: int | None = None            # the furthest step published ahead
         self._published: OrderedDict[int, float] = OrderedDict()
@@ -101,8 +111,15 @@ class ActivationPatternNode(Node):
         self._pub = self.create_publisher(Float64, ACTIVATION_TOPIC, profile(COMMAND_QOS))
         self._stamped_pub = self.create_publisher(JointState, ACTIVATION_STAMPED_TOPIC,
                                                   profile(ACTIVATION_STAMPED_QOS))
-        self.create_subscription(JointState, STATE_TOPIC, self._on_state, profile(STATE_QOS))
+        # In this order: rclpy's executor takes what is waiting in the order of creation, and
+        # the control period and an event belong before the state that follows them.
+        self.create_subscription(String, RUN_INFO_TOPIC, self._on_run_info,
+                                 profile(RUN_INFO_QOS))
         self.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
+        # With a lead, the values of the steps a slow node skips went out with an earlier
+        # state's lead; a lead of 1 must see every state.
+        state_qos = STATE_QOS if self._lead == 1 else LATEST_ONLY_QOS
+        self.create_subscription(JointState, STATE_TOPIC, self._on_state, profile(state_qos))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(f'replaying {self._describe()}')
@@ -168,7 +185,8 @@ class ActivationPatternNode(Node):
             return
         ns = stamp_ns(msg.header.stamp)
         last = self._last_state_ns
-        if last is not None and ns > last and (self._ts_ns is None or ns - last < self._ts_ns):
+        if not self._ts_announced and last is not None and ns > last and \
+                (self._ts_ns is None or ns - last < self._ts_ns):
             self._ts_ns = ns - last
         self._last_state_ns = ns
         if ns not in self._published:
@@ -189,12 +207,21 @@ class ActivationPatternNode(Node):
         self._top_ns = max(top, self._top_ns or top)
         self._publish_level(self._value(ns + ts))
 
+    def _on_run_info(self, msg: String) -> None:
+        info = run_info.parse(msg)
+        period = info.get('control_period') if info else None
+        if isinstance(period, (int, float)) and math.isfinite(period) and period > 0:
+            self._ts_ns, self._ts_announced = round(period * 1e9), True
+
     def _on_event(self, msg: JointState) -> None:
         if not msg.name or not msg.position:
             return
         ns = stamp_ns(msg.header.stamp)
         if msg.name[0] == RELEASE_EVENT:
             t = self._time(ns)
+            # The clock forgets what was predicted past the release; so does the flight.
+            self._release_ns = ns if self._release_ns is None else max(ns, self._release_ns)
+            self._flight.clear()
             self._event(RELEASE_EVENT, t, t)
             self._republish_from(ns)   # pre-reset values that went out already: correct them
         elif msg.name[0] == APEX_EVENT:
@@ -211,22 +238,42 @@ class ActivationPatternNode(Node):
                     f'(ns resolution)')
 
     def _predict(self, ns: int, y: float, v: float) -> bool:
-        """The events inside step k, from state k; True if one moved the pattern from k+1 on."""
+        """The flight's next event in steps k .. k+N-1, from state k (and the states predicted
+        after it in the same flight); True if it moved the pattern (from the step after it)."""
+        flight, ts = self._flight, self._ts_ns
         if on_ground(y, v, self._L0):
+            flight.clear()
             return False
-        # In flight the step up to its apex or touch-down does not depend on the force:
-        # hold_step with any force yields the simulator's event times bit for bit. (An apex
-        # after a take-off inside the same step would need a hop under g*Ts^2/2 high; the
-        # announced event covers it.)
+        if flight.get(ns) != (y, v):
+            # Not the flight predicted so far (a take-off, a release, a state skipped to).
+            flight.clear()
+            flight[ns] = (y, v)
+            self._flight_open = True
+        while next(iter(flight)) < ns:
+            flight.popitem(last=False)
+        end = ns + (self._lead - 1) * ts
+        if self._release_ns is not None and ns < self._release_ns:
+            end = min(end, self._release_ns - ts)   # the flight ends at the release
         moved = False
-        _, _, n = hold_step(y, v, 0.0, self._ts_ns / 1e9, self._p, self._ev)
-        for j in range(n):
-            kind = PREDICTED.get(int(self._ev[j, 0]))
-            if kind is not None:
-                moved |= self._event(kind, self._time(ns) + float(self._ev[j, 1]),
-                                     self._time(ns + self._ts_ns))
-            if kind == TOUCHDOWN_EVENT:
-                break   # what follows in the step is stance, which the force decides
+        step = next(reversed(flight))
+        while self._flight_open and step <= end:
+            # In flight a step up to its apex or touch-down does not depend on the force:
+            # hold_step with any force yields the simulator's states and event times bit for
+            # bit. (An apex after a take-off inside one step would need a hop under g*Ts^2/2
+            # high; the announced event covers it.)
+            y1, v1, n = hold_step(*flight[step], 0.0, ts / 1e9, self._p, self._ev)
+            for j in range(n):
+                kind = PREDICTED.get(int(self._ev[j, 0]))
+                if kind is not None:
+                    moved |= self._event(kind, self._time(step) + float(self._ev[j, 1]),
+                                         self._time(step + ts))
+                    # Predicted no further: after a touch-down the force decides, and after
+                    # an apex a release may follow.
+                    self._flight_open = False
+                    break
+            step += ts
+            if self._flight_open:
+                flight[step] = (float(y1), float(v1))
         return moved
 
     def _republish_from(self, ns: int) -> None:

@@ -13,7 +13,9 @@ The activation ``a`` (``activation_source``): the value stamped for the state's 
 ``activation_timeout`` for it (``stamped``; ``auto``: only while that topic has a publisher), or
 the latest valid ``muscle/activation`` (``latest``); a state whose value does not come in time is
 answered with the previous answer's activation. ``activation_timeout`` 0 never waits: what a
-realtime loop needs. See msg_docs/muscle_activation_stamped.md.
+realtime loop needs, once the first stamped value has come (for it, every actuator waits up to
+FIRST_VALUE_WAIT: a run must not start on activations its pattern node has not yet computed).
+See msg_docs/muscle_activation_stamped.md.
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ from hop_ros.nodes.model_params import declare_model_params, model_params
 
 # Stamped activations remembered: a whole lead ahead, and a few steps behind.
 STAMPED_KEEP = MAX_LEAD_STEPS + 64
+# The longest wait for the first stamped value [s], or activation_timeout if longer: a pattern
+# node whose publisher is up may still be starting (0.5 s beside a busy core).
+FIRST_VALUE_WAIT = 5.0
 
 
 class ActuatorNode(Node):
@@ -92,16 +97,20 @@ class ActuatorNode(Node):
         self._stamped: OrderedDict[int, float] = OrderedDict()
         self._pending: JointState | None = None   # a state waiting for its activation
         self._pending_deadline = 0.0
+        self._pending_wait = 0.0
 
         self._command = new_command(self._form)
         self._command_pub = self.create_publisher(command_type(self._form), topic,
                                                   profile(COMMAND_QOS))
-        self.create_subscription(JointState, state_topic, self._on_state, profile(STATE_QOS))
-        self.create_subscription(Float64, ACTIVATION_TOPIC, self._on_activation,
-                                 profile(COMMAND_QOS))
+        # Created first: when a state and its activation are both waiting, rclpy's executor
+        # takes them in this order (with the state first, a busy actuator draining a burst of
+        # values ahead took each value just after its state, which then lacked it).
         self._stamped_sub = self.create_subscription(
             JointState, ACTIVATION_STAMPED_TOPIC, self._on_stamped_activation,
             profile(ACTIVATION_STAMPED_QOS))
+        self.create_subscription(Float64, ACTIVATION_TOPIC, self._on_activation,
+                                 profile(COMMAND_QOS))
+        self.create_subscription(JointState, state_topic, self._on_state, profile(STATE_QOS))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_timer(0.005, self._check_pending)
@@ -210,7 +219,7 @@ class ActuatorNode(Node):
                 self._answer(msg, a)
                 return
             if self._source == 'stamped' or self._stamped_sub.get_publisher_count() > 0:
-                if self._timeout == 0.0:
+                if self._timeout == 0.0 and self._stamped:
                     self.fallbacks += 1   # a realtime answer without its step's own activation
                 else:
                     pending = self._pending
@@ -219,7 +228,9 @@ class ActuatorNode(Node):
                             return   # the same state re-sent: still waiting for its activation
                         self._answer_late()
                     self._pending = msg
-                    self._pending_deadline = time.monotonic() + self._timeout
+                    self._pending_wait = self._timeout if self._stamped else \
+                        max(self._timeout, FIRST_VALUE_WAIT)
+                    self._pending_deadline = time.monotonic() + self._pending_wait
                     return
         self._answer(msg, self._activation)
 
@@ -232,7 +243,7 @@ class ActuatorNode(Node):
         self.fallbacks += 1
         self.get_logger().warning(
             f'no {ACTIVATION_STAMPED_TOPIC} for the state at t = '
-            f'{stamp_ns(msg.header.stamp) / 1e9:.6f} s within {self._timeout:g} s; using the '
+            f'{stamp_ns(msg.header.stamp) / 1e9:.6f} s within {self._pending_wait:g} s; using the '
             f'previous activation {self._activation:g}', throttle_duration_sec=2.0)
         self._answer(msg, self._activation)
 

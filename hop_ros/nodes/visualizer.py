@@ -25,13 +25,13 @@ import sys
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hop_ros.interfaces import (FORCE_TOPIC, GROUND_FRAME, HOPPER_JOINT, JOINT_STATES_QOS,
-                                JOINT_STATES_TOPIC, MARKERS_QOS, MARKERS_TOPIC, STATE_TOPIC)
+                                JOINT_STATES_TOPIC, LATEST_ONLY_QOS, MARKERS_QOS, MARKERS_TOPIC,
+                                STATE_TOPIC)
 from hop_ros.nodes.common import declare_bool, declare_float, profile, run_node
 from hop_ros.nodes.model_params import declare_model_params
 
@@ -55,9 +55,6 @@ LABEL_RGBA = (1.0, 1.0, 1.0, 1.0)
 LEG_IDLE_RGBA = (0.25, 0.45, 0.9, 1.0)   # no muscle force
 LEG_FULL_RGBA = (0.9, 0.15, 0.1, 1.0)    # max_force and above
 
-# Passive and latest-only: a sample not yet drawn is replaced by the next one.
-LATEST_ONLY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE)
 
 
 def leg_color(force: float, max_force: float) -> tuple[float, float, float, float]:
@@ -104,8 +101,10 @@ class VisualizerNode(Node):
         self._joint_pub = (self.create_publisher(JointState, JOINT_STATES_TOPIC,
                                                  profile(JOINT_STATES_QOS))
                            if self._joint_states else None)
-        self.create_subscription(JointState, STATE_TOPIC, self._on_state, LATEST_ONLY, raw=True)
-        self.create_subscription(JointState, FORCE_TOPIC, self._on_force, LATEST_ONLY, raw=True)
+        self.create_subscription(JointState, STATE_TOPIC, self._on_state,
+                                 profile(LATEST_ONLY_QOS), raw=True)
+        self.create_subscription(JointState, FORCE_TOPIC, self._on_force,
+                                 profile(LATEST_ONLY_QOS), raw=True)
         self.create_timer(1.0 / rate, self._draw, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f'drawing {STATE_TOPIC} on {MARKERS_TOPIC} (frame {GROUND_FRAME}, L0 = '

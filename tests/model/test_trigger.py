@@ -167,6 +167,10 @@ def test_pattern_clock_events():
     assert td.pattern_time(0.35) == pytest.approx(0.15)
     assert td.event('release', 0.5) is True
     assert td.pattern_time(0.6) == pytest.approx(0.1)
+    # A touch-down predicted ahead of a release that then came first never happens.
+    assert td.event('touchdown', 0.85, applies_from=0.851) is True
+    assert td.event('release', 0.7) is True
+    assert td.pattern_time(0.9) == pytest.approx(0.2)
     clock = PatternClock(PatternTiming('clock', period=0.5), genes)
     assert clock.event('apex', 0.45) is False and clock.event('touchdown', 0.6) is False
     assert clock.pattern_time(1.2) == pytest.approx(0.2)

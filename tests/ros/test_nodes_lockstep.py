@@ -153,8 +153,8 @@ def test_lockstep_is_deterministic(tools, ros_context, pattern_file):
 
 def test_a_lead_sends_values_ahead_and_changes_no_hop(tools, ros_context, pattern_file):
     """The lead the suite uses in realtime: the values up to N steps ahead of the latest state
-    go out, those an apex changes are sent again, and the last value sent for every step is
-    the lead-1 value, so the hops are the same bit for bit."""
+    go out, each apex is predicted before the values after it do (nothing is sent twice), and
+    the value sent for every step is the lead-1 value, so the hops are the same bit for bit."""
     lead = lead_steps(TS)
     assert lead > 1
     pattern = pattern_file('hill', 'hill')
@@ -167,14 +167,10 @@ def test_a_lead_sends_values_ahead_and_changes_no_hop(tools, ros_context, patter
     last_state = max(ns for ns, *_ in obs.states)
     ts_ns = round(TS * 1e9)
     assert max(ns for ns, _ in ahead) == last_state + lead * ts_ns
+    sent_twice = [ns for ns, n in collections.Counter(ns for ns, _ in ahead).items() if n > 1]
+    assert sent_twice == []
     final = dict(ahead)
     assert all(final[ns] == a for ns, a in dict(exact).items())
-    # Every apex re-times the pattern: the values already out after it are sent again.
-    sent_twice = {ns for ns, n in collections.Counter(ns for ns, _ in ahead).items() if n > 1}
-    # (The values re-sent after the last apex may be in flight when the run ends.)
-    apexes = [ns for kind, _, ns in obs.events if kind == 'apex'][:-1]
-    assert apexes and all(any(0 < ns - t <= (lead + 1) * ts_ns for ns in sent_twice)
-                          for t in apexes), (sorted(sent_twice), apexes)
 
 
 def test_fv_constant_full_activation_composed(tools, ros_context, pattern_file):
