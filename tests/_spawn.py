@@ -52,6 +52,12 @@ class Spawner:
             return proc.wait(timeout)
         except subprocess.TimeoutExpired:
             pass
+        self.abort(proc)
+        pytest.fail(f'{proc.args[:4]}... still running after {timeout:g} s; its output:\n'
+                    f'{self.output(proc)}', pytrace=False)
+
+    def abort(self, proc: subprocess.Popen) -> None:
+        """SIGABRT a hung ``proc`` so that its output ends with every thread's stack."""
         # An abort leaves its Fast DDS files as a SIGKILL does: teardown removes them.
         self.killed_files.update(rosenv.held_shm_files(proc.pid))
         try:
@@ -59,8 +65,6 @@ class Spawner:
             proc.wait(10)
         except (ProcessLookupError, subprocess.TimeoutExpired):
             pass
-        pytest.fail(f'{proc.args[:4]}... still running after {timeout:g} s; its output:\n'
-                    f'{self.output(proc)}', pytrace=False)
 
     def kill(self, proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
         """SIGKILL ``proc``'s process group, as a crash would, and remove the Fast DDS files

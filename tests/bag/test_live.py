@@ -24,6 +24,7 @@ from hop_ros.bag.recover import recover_bag  # noqa: E402
 from hop_ros.bag.typesupport import import_message_type  # noqa: E402
 
 LATCHED = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+N_ROUND_TRIP = 3000   # states in the live round trip (and a tenth of that of the other topics)
 
 
 def _decoded(topic_to_bytes):
@@ -33,10 +34,28 @@ def _decoded(topic_to_bytes):
             for t, v in topic_to_bytes.items()}
 
 
-def _publishers(node):
+def _differences(got, sent) -> str:
+    """Where the recorded messages differ from the sent ones, topic by topic (what an assertion
+    on the whole dict cannot show: a stress round's failure showed neither counts nor where)."""
+    lines = []
+    for topic, want in _decoded(sent).items():
+        have = _decoded({topic: got[topic]})[topic]
+        if have != want:
+            first = next((i for i, (a, b) in enumerate(zip(have, want)) if a != b),
+                         min(len(have), len(want)))
+            lines.append(f'{topic}: {len(have)} recorded of {len(want)} sent, the first '
+                         f'difference at #{first}: recorded {have[first:first + 1]}, sent '
+                         f'{want[first:first + 1]}')
+    return '\n'.join(lines)
+
+
+def _publishers(node, keep: int | None = None):
+    """A publisher per topic; with ``keep``, each keeps its last ``keep`` samples for a reader
+    to repair (else 1,000, and the latched topic 100)."""
     pubs = {}
     for topic, (type_name, _) in TOPICS.items():
-        qos = LATCHED if topic == '/hopper/apex_event' else QoSProfile(depth=1000)
+        qos = QoSProfile(depth=keep or LATCHED.depth, durability=LATCHED.durability) \
+            if topic == '/hopper/apex_event' else QoSProfile(depth=keep or 1000)
         pubs[topic] = node.create_publisher(import_message_type(type_name), topic, qos)
     return pubs
 
@@ -58,11 +77,14 @@ def test_record_live_round_trip(spawn, child_env, ros_context, tmp_path, sig, co
     proc = _start_recorder(spawn, child_env, out, '--compression', compression,
                            '--split-size', str(64 * 1024), '--chunk-size', '8192')
     node = rclpy.create_node('test_pub', context=ros_context)
-    pubs = _publishers(node)
+    # Every sample stays in its writer until the end: what the bag lacks, the recorder lost.
+    # (With the last 1,000 kept, a stress round's bag lacked some: a recorder starved of CPU
+    # during the burst could not have them repaired.)
+    pubs = _publishers(node, keep=N_ROUND_TRIP)
     _wait_matched(pubs, proc, spawn)
     sent = {t: [] for t in TOPICS}
     before_ns = time.time_ns()
-    for i in range(3000):
+    for i in range(N_ROUND_TRIP):
         for topic, (_, make) in TOPICS.items():
             if topic != '/hopper/state' and i % 10:
                 continue
@@ -91,7 +113,7 @@ def test_record_live_round_trip(spawn, child_env, ros_context, tmp_path, sig, co
     # calls), log time the reception; a message is received after it was sent.
     assert before_ns <= publish.min() and publish.max() <= after_ns
     assert np.all(publish <= log)
-    assert _decoded(got) == _decoded(sent)               # every message, equal
+    assert _decoded(got) == _decoded(sent), _differences(got, sent)   # every message, equal
     assert decoded_positions[0] == list(TOPICS['/hopper/state'][1](0).position)
     meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert len(meta['files']) > 1                        # the size split happened

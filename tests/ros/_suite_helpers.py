@@ -31,10 +31,15 @@ def spin_until(executor, predicate, timeout: float = 30.0, step: float = 0.02) -
 
 
 def wait_for_text(spawn, proc, text: str, timeout: float, step: float = 0.05) -> bool:
-    """Until ``text`` is in the spawned process's output; False on timeout or if it exited."""
+    """Until ``text`` is in the spawned process's output; False on timeout or if it exited. On
+    timeout a process still running is aborted, so its output ends with its stacks (a runner
+    silent for 90 s beside a busy core showed nothing else)."""
     deadline = time.monotonic() + timeout
     while text not in spawn.output(proc):
-        if time.monotonic() > deadline or proc.poll() is not None:
+        if proc.poll() is not None:
+            return text in spawn.output(proc)
+        if time.monotonic() > deadline:
+            spawn.abort(proc)
             return text in spawn.output(proc)
         time.sleep(step)
     return True
