@@ -5,8 +5,8 @@ the recorded profile if all publishers agreed, else the default), typed by the s
 the bag's files. A reliable topic keeps every sample until each subscriber has it (KEEP_ALL
 history, unless ``qos_depth`` is set): a subscriber slower than the replay slows the replay
 instead of losing messages, and at the end the player waits (``wait_for_all_acked``, 5 s by
-default) until each has acknowledged the last ones, with one warning if one has not. A damaged chunk is skipped with one warning. With ``clock`` > 0
-the player publishes ``/clock`` at that rate with the playback time (the bag's log time), so
+default) until each has acknowledged the last ones, with one warning if one has not. A damaged
+chunk is skipped with one warning. With ``clock`` > 0 the player publishes ``/clock`` at that rate with the playback time (the bag's log time), so
 nodes with ``use_sim_time`` follow the bag; a recorded ``/clock`` topic is then not replayed,
 so there is one time source. ``message_order`` ``sent`` replays and paces by publish time
 instead of log time, as ``ros2 bag play --message-order sent`` does. The bytes published are the

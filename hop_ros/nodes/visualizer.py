@@ -56,7 +56,6 @@ LEG_IDLE_RGBA = (0.25, 0.45, 0.9, 1.0)   # no muscle force
 LEG_FULL_RGBA = (0.9, 0.15, 0.1, 1.0)    # max_force and above
 
 
-
 def leg_color(force: float, max_force: float) -> tuple[float, float, float, float]:
     """The leg's colour: LEG_IDLE_RGBA at zero force, LEG_FULL_RGBA at ``max_force`` (linear)."""
     s = force / max_force if math.isfinite(force) and max_force > 0 else 0.0
