@@ -2,8 +2,8 @@
 
 The nodes' own declarations (names, types, ranges, choices, cross-checks such as a release height
 below L0) are the only definition of what they accept; building them here, in a context whose
-DDS discovery is off, applies exactly those checks without a node
-becoming visible to anybody. Side effects are avoided: the analysis node is built without its bag.
+DDS discovery is off and whose only transport is UDP, applies exactly those checks without a node
+becoming visible to anybody or touching shared memory. Side effects are avoided: the analysis node is built without its bag.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ from hop_ros.suite.config import UsageError
 
 # Parameters whose value would do something when a node is built (open a file).
 SIDE_EFFECTS = {ANALYSIS: {'output': ''}}
+# The environment of the nodes built here: no discovery, and UDP only (Fast DDS's variable).
+UNSEEN = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 
 
 def node_classes() -> dict[str, type]:
@@ -39,21 +41,31 @@ def check_nodes(node_params: Mapping[str, Mapping[str, Any]], namespace: str = '
     """Build each node with its parameters; UsageError naming the node and the value if one
     refuses, or if a parameter is not one the node declares."""
     import rclpy
+
+    # Read when the context's participant is made, at its first node. Without shared memory:
+    # every discovery-off participant of every domain shares one port there (7000), and a
+    # runner building its nodes here sat in Fast DDS for 90 s (a Jazzy CI run).
+    saved = {name: os.environ.get(name) for name in UNSEEN}
+    os.environ.update(UNSEEN)
+    try:
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        _build_all(context, node_params, namespace)
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _build_all(context, node_params: Mapping[str, Mapping[str, Any]], namespace: str) -> None:
+    import rclpy
     import rclpy.logging
     from rclpy.parameter import Parameter
 
     from hop_ros.nodes.common import check_parameter_overrides, one_line, user_errors
 
-    saved = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
-    context = rclpy.Context()
-    try:
-        rclpy.init(context=context)
-    finally:
-        if saved is None:
-            os.environ.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)
-        else:
-            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = saved
     # Their ready lines would read as if the run had started.
     classes = {**node_classes(), **{name: cls for name, cls in viewer_classes().items()
                                     if name in node_params}}
