@@ -182,6 +182,31 @@ def group_members(pgid: int) -> list[int]:
     return members
 
 
+def descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (children, grandchildren, ...), from /proc."""
+    parents: dict[int, list[int]] = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            parent = _parent(int(entry))
+            if parent is not None:
+                parents.setdefault(parent, []).append(int(entry))
+    found, todo = set(), [pid]
+    while todo:
+        for child in parents.get(todo.pop(), []):
+            if child not in found:
+                found.add(child)
+                todo.append(child)
+    return found
+
+
+def _parent(pid: int) -> int | None:
+    try:
+        with open(f'/proc/{pid}/stat', encoding='utf-8', errors='replace') as fh:
+            return int(fh.read().rsplit(')', 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def process_state(pid: int) -> str | None:
     """The state letter of process ``pid`` (R, S, Z, ...) from /proc, None if there is none."""
     try:

@@ -7,8 +7,10 @@ Used by the ``spawn`` fixture (tests/conftest.py) and by module-scoped fixtures
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 from hop_ros import rosenv
@@ -30,7 +32,8 @@ class Spawner:
                  **kwargs) -> subprocess.Popen:
         name = name or Path(str(cmd[-1] if cmd else 'proc')).name
         log = self.log_dir / f'{len(self.procs):02d}_{name}.log'
-        fh = open(log, 'wb')
+        # Appending, so that what abort() adds to the log is not overwritten by the child.
+        fh = open(log, 'ab')
         proc = rosenv.start(cmd, env if env is not None else self.env, stdout=fh,
                             stderr=subprocess.STDOUT, **kwargs)
         fh.close()
@@ -57,14 +60,27 @@ class Spawner:
                     f'{self.output(proc)}', pytrace=False)
 
     def abort(self, proc: subprocess.Popen) -> None:
-        """SIGABRT a hung ``proc`` so that its output ends with every thread's stack."""
+        """SIGABRT a hung ``proc`` so that its output ends with every thread's stack: the
+        native ones first (gdb, where there is one), then Python's (faulthandler)."""
         # An abort leaves its Fast DDS files as a SIGKILL does: teardown removes them.
         self.killed_files.update(rosenv.held_shm_files(proc.pid))
+        # Python's stacks stop at the call into C (a hang inside rclpy's Node() showed only
+        # that); the native frames say which lock or wait inside the middleware it is.
+        pids = sorted({*rosenv.group_members(proc.pid), *rosenv.descendants(proc.pid)})
+        self._append(proc, native_stacks(pids))
         try:
+            # A gdb cut off by its bound may leave the process stopped, deaf to the abort.
+            os.kill(proc.pid, signal.SIGCONT)
             os.kill(proc.pid, signal.SIGABRT)
             proc.wait(10)
         except (ProcessLookupError, subprocess.TimeoutExpired):
             pass
+
+    def _append(self, proc: subprocess.Popen, text: str) -> None:
+        for p, log in self.procs:
+            if p is proc and text:
+                with open(log, 'a', encoding='utf-8') as fh:
+                    fh.write(text)
 
     def kill(self, proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
         """SIGKILL ``proc``'s process group, as a crash would, and remove the Fast DDS files
@@ -92,3 +108,29 @@ class Spawner:
                 self.killed_files.update(held)
         rosenv.clean_shm(self.killed_files)
         return codes[::-1]
+
+
+def native_stacks(pids: list[int], timeout: float = 60.0) -> str:
+    """Every thread's native stack of each of ``pids`` (gdb in batch mode, bounded by
+    ``timeout`` s in all), or a line saying why there are none."""
+    gdb = shutil.which('gdb')
+    if gdb is None:
+        return '\n[native stacks: no gdb on PATH]\n'
+    out = []
+    deadline = time.monotonic() + timeout
+    for pid in pids:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            out.append(f'\n[native stacks of {pid}: no time left]\n')
+            continue
+        try:
+            run = subprocess.run([gdb, '-batch', '-nx', '-p', str(pid),
+                                  '-ex', 'thread apply all bt'],
+                                 capture_output=True, text=True, timeout=left)
+            # Only the threads and frames: gdb's chatter about symbols says nothing here.
+            frames = [line[:200] for line in run.stdout.splitlines()
+                      if line.startswith(('Thread ', '#'))]
+            out.append(f'\n[native stacks of {pid}]\n' + '\n'.join(frames) + '\n')
+        except subprocess.TimeoutExpired:
+            out.append(f'\n[native stacks of {pid}: gdb took over {left:.0f} s]\n')
+    return ''.join(out)

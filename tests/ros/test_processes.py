@@ -24,31 +24,6 @@ GONE_WITHIN = 5.0    # [s] the bound the issue sets; a bounded wait, not a measu
 EXPECTED_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 130, signal.SIGKILL: -signal.SIGKILL}
 
 
-def descendants(pid: int) -> set[int]:
-    """Every live process below ``pid`` (children, grandchildren, ...), from /proc."""
-    parents: dict[int, list[int]] = {}
-    for entry in os.listdir('/proc'):
-        if entry.isdigit():
-            parent = _parent(int(entry))
-            if parent is not None:
-                parents.setdefault(parent, []).append(int(entry))
-    found, todo = set(), [pid]
-    while todo:
-        for child in parents.get(todo.pop(), []):
-            if child not in found:
-                found.add(child)
-                todo.append(child)
-    return found
-
-
-def _parent(pid: int) -> int | None:
-    try:
-        with open(f'/proc/{pid}/stat', encoding='utf-8', errors='replace') as fh:
-            return int(fh.read().rsplit(')', 1)[1].split()[1])
-    except (OSError, IndexError, ValueError):
-        return None
-
-
 LAUNCHERS = ['python -m', 'composed', 'ros2 run']
 
 
@@ -94,7 +69,7 @@ def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
     # are up; the analysis node may still be importing).
     assert wait_for_text(spawn, runner, 'lockstep started', RUN_TIMEOUT), spawn.output(runner)
     assert f', {launcher}' in spawn.output(runner)
-    run = descendants(runner.pid)
+    run = rosenv.descendants(runner.pid)
     assert len(run) == RUN_PROCESSES[launcher], run
     os.kill(runner.pid, sig)
     wait_gone(run, sig)
@@ -108,7 +83,7 @@ def test_ctrl_c_while_the_nodes_start_is_clean(spawn, launcher):
     stop without a KeyboardInterrupt traceback, and none is left."""
     runner = start_suite(spawn, launcher)
     deadline = time.monotonic() + RUN_TIMEOUT
-    while (len(run := descendants(runner.pid)) < RUN_PROCESSES[launcher]
+    while (len(run := rosenv.descendants(runner.pid)) < RUN_PROCESSES[launcher]
            and runner.poll() is None and time.monotonic() < deadline):
         time.sleep(0.01)
     assert len(run) == RUN_PROCESSES[launcher], (run, spawn.output(runner))
