@@ -257,6 +257,26 @@ def held_shm_files(pgid: int | None = None) -> dict[str, tuple[int, int]]:
     return files
 
 
+def participant_segments(pid: int) -> set[str]:
+    """The shared-memory segments of the Fast DDS participants that process ``pid`` owns: those
+    whose ``_el`` lock file it holds open (peers only map a segment). A participant destroyed
+    cleanly removes its segment; one killed leaves it."""
+    found = set()
+    try:
+        fds = os.listdir(f'/proc/{pid}/fd')
+    except OSError:
+        return found
+    for fd in fds:
+        try:
+            target = os.readlink(f'/proc/{pid}/fd/{fd}')
+        except OSError:
+            continue
+        name = os.path.basename(target)
+        if _is_fastdds(target) and target.endswith('_el') and '_port' not in name:
+            found.add(target[:-len('_el')])
+    return found
+
+
 def clean_shm(files: Mapping[str, tuple[int, int]]) -> list[str]:
     """Remove those of ``files`` (:func:`held_shm_files` of a group taken before it was killed)
     that the killed processes left: still the same file (not one made anew under that name),

@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 import signal
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -253,7 +255,7 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
     except Exception as exc:  # noqa: BLE001 - a malformed --ros-args line is a user error
         print(f'[{name}] cannot start: {one_line(exc)}', file=sys.stderr)
         return 2
-    exit_with_parent()
+    orphaned = exit_with_parent()
     nodes: list[Any] = []
     status = 0
     try:
@@ -272,8 +274,11 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
         # Let what was published reach every reader before the process (and with it the
         # reliable writers' resend buffers) goes away: everything when the run ended by itself;
         # after a stop signal the durable events (a reader matched late gets those by repair).
+        # Once the runner is gone its readers never acknowledge: a short wait, for the others.
+        bound = ORPHAN_FLUSH_BOUND if orphaned.is_set() else FLUSH_BOUND
+        end = time.monotonic() + bound
         for node in nodes:
-            flush(node, durable_only=not ended.done())
+            flush(node, max(0.0, end - time.monotonic()), durable_only=not ended.done())
         for node in nodes:
             finish = getattr(node, 'finish_run', None)
             if finish is not None:
@@ -301,24 +306,29 @@ def _on_done(node, ended, end_when_done: bool) -> None:
         ended.set_result(None)
 
 
-PARENT_GRACE = 1.5   # [s] from the parent's death to a forced exit if the clean stop hangs
+FLUSH_BOUND = 2.0    # [s] a stopping process's wait for its readers' acknowledgements, in all
+# [s] the same once the runner has gone: it must leave time for a clean stop within PARENT_GRACE
+# (a run's simulator and analysis, waiting the full bound on the dead runner's readers, were
+# forced out and left their shared-memory segments behind).
+ORPHAN_FLUSH_BOUND = 0.5
+PARENT_GRACE = 1.8   # [s] from the parent's death to a forced exit if the clean stop hangs
 
 
-def exit_with_parent() -> None:
+def exit_with_parent() -> threading.Event:
     """With rosenv.PARENT_PIPE_ENV set: SIGTERM ourselves when stdin closes (the runner has gone).
 
     Works through wrappers that keep standard input (``ros2 run``), unlike PR_SET_PDEATHSIG,
     which would only watch the wrapper. The SIGTERM goes through our own handler, so the node
     stops cleanly and releases its DDS resources; if that hangs, the process exits anyway.
+    Returns an event that is set once the runner has gone (never without the variable).
     """
     import os
-    import threading
-    import time
 
     from hop_ros.rosenv import PARENT_PIPE_ENV
 
+    orphaned = threading.Event()
     if os.environ.get(PARENT_PIPE_ENV) != '1':
-        return
+        return orphaned
 
     def watch() -> None:
         try:
@@ -326,19 +336,19 @@ def exit_with_parent() -> None:
                 pass
         except OSError:
             pass
+        orphaned.set()
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(PARENT_GRACE)
         os._exit(1)
 
     threading.Thread(target=watch, name='exit_with_parent', daemon=True).start()
+    return orphaned
 
 
-def flush(node, timeout: float = 2.0, durable_only: bool = False) -> bool:
+def flush(node, timeout: float = FLUSH_BOUND, durable_only: bool = False) -> bool:
     """Wait (bounded) until every reader has acknowledged what ``node`` published (with
     ``durable_only``: on its transient-local topics), the durable topics first; True if all
     did within ``timeout``."""
-    import time
-
     from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy
 

@@ -71,10 +71,18 @@ def test_no_process_outlives_its_runner(spawn, tmp_path, launcher, sig):
     assert f', {launcher}' in spawn.output(runner)
     run = rosenv.descendants(runner.pid)
     assert len(run) == RUN_PROCESSES[launcher], run
+    segments = {pid: rosenv.participant_segments(pid) for pid in run}
+    if sig == signal.SIGKILL:
+        # The runner's own participant dies with it: teardown removes what it leaves.
+        spawn.killed_files.update(rosenv.held_shm_files(runner.pid))
     os.kill(runner.pid, sig)
     wait_gone(run, sig)
     assert spawn.wait(runner, 60) == EXPECTED_EXIT[sig]
     assert 'Traceback' not in spawn.output(runner)
+    # Each node stopped cleanly, releasing its DDS resources: a process forced out (killed,
+    # or by its own bound after the runner's death) leaves its participant's segment.
+    left = {pid: sorted(s for s in segs if os.path.exists(s)) for pid, segs in segments.items()}
+    assert not any(left.values()), (left, spawn.output(runner))
 
 
 @pytest.mark.parametrize('launcher', ['python -m', 'ros2 run'])
