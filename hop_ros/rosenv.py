@@ -82,8 +82,8 @@ def stop(proc: subprocess.Popen, sigint_timeout: float = 5.0, sigterm_timeout: f
     Ctrl-C in a terminal does: a wrapper such as ``ros2 run`` forwards nothing and waits for the
     node it started, which must get the signal itself. Returns ``proc``'s exit code (None if even
     SIGKILL did not reap it within kill_timeout). Before each escalation the Fast DDS
-    shared-memory files the group holds are noted; those it leaves behind are removed
-    (:func:`clean_shm`).
+    shared-memory files the group holds are noted; the participant segments it leaves behind
+    are removed (:func:`clean_shm`).
     """
     return stop_all([proc], sigint_timeout, sigterm_timeout, kill_timeout)[0]
 
@@ -271,23 +271,25 @@ def participant_segments(pid: int) -> set[str]:
             target = os.readlink(f'/proc/{pid}/fd/{fd}')
         except OSError:
             continue
-        name = os.path.basename(target)
-        if _is_fastdds(target) and target.endswith('_el') and '_port' not in name:
+        if _is_fastdds(target) and target.endswith('_el') and not is_port_file(target):
             found.add(target[:-len('_el')])
     return found
 
 
 def clean_shm(files: Mapping[str, tuple[int, int]]) -> list[str]:
-    """Remove those of ``files`` (:func:`held_shm_files` of a group taken before it was killed)
-    that the killed processes left: still the same file (not one made anew under that name),
-    ours, and mapped or held open by no live process -- so a file another participant uses, or
-    anybody else's, is never touched. Segments of a dead process are otherwise only reclaimed
-    by ``fastdds shm clean`` (which needs psutil). Returns the paths it removed.
+    """Remove the participant segments among ``files`` (:func:`held_shm_files` of a group taken
+    before it was killed) that the killed processes left: still the same file (not one made
+    anew under that name), ours, and mapped or held open by no live process -- so a file
+    another participant uses, or anybody else's, is never touched. Segments of a dead process
+    are otherwise only reclaimed by ``fastdds shm clean`` (which needs psutil). Ports are left
+    to Fast DDS (:func:`is_port_file`). Returns the paths it removed.
     """
     in_use = set(held_shm_files().values())
     removed = []
     # Segments before their lock files, as Fast DDS itself removes them.
     for path in sorted(files, key=lambda p: p.endswith('_el')):
+        if is_port_file(path):
+            continue
         ident = files[path]
         try:
             st = os.stat(path)
@@ -301,6 +303,18 @@ def clean_shm(files: Mapping[str, tuple[int, int]]) -> list[str]:
         except OSError:
             pass
     return removed
+
+
+def is_port_file(path: str) -> bool:
+    """A Fast DDS port (its segment, its listeners' lock, its mutex), not a participant's own
+    segment. A port is named by its number, which the next participant to take that number
+    (in any domain) opens again: Fast DDS replaces a dead listener's port itself, holding the
+    port's mutex. A removal from outside cannot take that mutex, and a port opened between
+    our look at who holds it and the removal would go deaf: likely what a CI run showed, a
+    recorder that did not discover a writer in 30 s beside a test that removed a killed
+    runner's ports (not shown)."""
+    name = os.path.basename(path)
+    return name.startswith('sem.') or '_port' in name
 
 
 def _is_fastdds(path: str) -> bool:

@@ -274,7 +274,7 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
         # Let what was published reach every reader before the process (and with it the
         # reliable writers' resend buffers) goes away: everything when the run ended by itself;
         # after a stop signal the durable events (a reader matched late gets those by repair).
-        # Once the runner is gone its readers never acknowledge: a short wait, for the others.
+        # Once the runner is gone, a short wait: for the other readers (ORPHAN_FLUSH_BOUND).
         bound = ORPHAN_FLUSH_BOUND if orphaned.is_set() else FLUSH_BOUND
         end = time.monotonic() + bound
         for node in nodes:
@@ -307,10 +307,10 @@ def _on_done(node, ended, end_when_done: bool) -> None:
 
 
 FLUSH_BOUND = 2.0    # [s] a stopping process's wait for its readers' acknowledgements, in all
-# [s] the same once the runner has gone: it must leave time for a clean stop within PARENT_GRACE
-# (a run's simulator and analysis, waiting the full bound on the dead runner's readers, were
-# forced out and left their shared-memory segments behind).
-ORPHAN_FLUSH_BOUND = 0.5
+# Once the runner has gone, its readers never acknowledge, and the clean stop must fit in
+# PARENT_GRACE (waiting the full bound, a run's simulator and analysis were forced out and left
+# their shared-memory segments behind).
+ORPHAN_FLUSH_BOUND = 0.5   # [s]
 PARENT_GRACE = 1.8   # [s] from the parent's death to a forced exit if the clean stop hangs
 
 

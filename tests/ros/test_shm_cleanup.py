@@ -1,10 +1,12 @@
 """Fast DDS shared-memory files after a SIGKILL (issue 9, row 13).
 
 A participant that has to be killed leaves its segments and port files in /dev/shm; rosenv.stop
-removes them. It must remove only what the killed process group left: never a file another
-participant (live, or not ours at all) made. Fast DDS file names carry no PID, so rosenv
-snapshots what the group maps and holds open before it escalates, and removes, after the death,
-those of these files that are still the same file and that no live process holds.
+removes its segments. It must remove only what the killed process group left: never a file
+another participant (live, or not ours at all) made, and never a port, which the next
+participant to take its number opens again and which Fast DDS replaces itself under the port's
+lock. Fast DDS file names carry no PID, so rosenv snapshots what the group maps and holds open
+before it escalates, and removes, after the death, those of its segments that are still the
+same file and that no live process holds.
 """
 
 from __future__ import annotations
@@ -98,6 +100,23 @@ def same_file(path: str, ident) -> bool:
     return (st.st_dev, st.st_ino) == ident
 
 
+def is_port(path: str) -> bool:
+    """A port's segment, lock or mutex: shared by number, never ours to remove."""
+    name = os.path.basename(path)
+    return name.startswith('sem.') or 'port' in name
+
+
+def own_segments(pid) -> set[str]:
+    """A participant keeps the lock file of its own segment open; peers only map the segment."""
+    files = held([pid])
+    return {p for p in files if p + '_el' in files and not is_port(p)}
+
+
+def segments_left(files) -> set[str]:
+    """Those of ``files`` ({path: ident}) still there as the same file, ports aside."""
+    return {p for p, ident in files.items() if same_file(p, ident) and not is_port(p)}
+
+
 @pytest.fixture
 def unrelated_files():
     """Fast DDS-named files that no process holds and that are old: someone else's leftovers
@@ -133,6 +152,8 @@ def test_sigkill_cleanup_removes_only_what_the_killed_group_left(spawn, tmp_path
     # may replace that file, which would look like a removal here).
     snapshot = rosenv.held_shm_files(hung.pid)
     assert set(hung_files) <= set(snapshot)
+    own = own_segments(hung.pid)
+    assert own, sorted(hung_files)
     os.killpg(hung.pid, signal.SIGKILL)
     assert hung.wait(10) == -9
     removed = rosenv.clean_shm(snapshot)
@@ -140,11 +161,12 @@ def test_sigkill_cleanup_removes_only_what_the_killed_group_left(spawn, tmp_path
     for path in unrelated_files:
         assert os.path.exists(path), f'{path}: an unheld file of nobody we know was removed'
     assert not set(removed) & set(live_files), 'a file of the live participant was removed'
+    assert not [p for p in removed if is_port(p)], f'a port was removed: {sorted(removed)}'
     held_now = held()
-    left = {p for p, ident in hung_files.items() if same_file(p, ident)}
+    left = segments_left(hung_files)
     assert left <= set(held_now), f'the killed node left {sorted(left - set(held_now))}'
-    # At least its own locks (open only in the owner) are gone.
-    assert len(set(hung_files) - left) >= 2, sorted(hung_files)
+    # Its own segment's lock (open only in the owner) is gone; the live peer maps the segment.
+    assert not [s for s in own if same_file(s + '_el', hung_files[s + '_el'])], sorted(removed)
     assert live.poll() is None
 
 
@@ -155,19 +177,22 @@ def test_spawner_kill_cleans_up_the_same_way(spawn, tmp_path, python, unrelated_
     hung = spawn([python, str(script), 'hung_two'], name='hung')
     assert wait_for(lambda: len(held([hung.pid])) >= 3)
     hung_files = held([hung.pid])
+    own = own_segments(hung.pid)
+    assert own, sorted(hung_files)
     assert spawn.kill(hung) == -9
     held_now = held()
-    left = {p for p, ident in hung_files.items() if same_file(p, ident)}
+    left = segments_left(hung_files)
     assert left <= set(held_now), f'the killed node left {sorted(left - set(held_now))}'
-    assert len(set(hung_files) - left) >= 2, sorted(hung_files)
+    # Alone, nothing maps its segment: the segment and its lock are gone.
+    assert not [p for s in own for p in (s, s + '_el') if same_file(p, hung_files[p])]
     assert all(os.path.exists(p) for p in unrelated_files)
 
 
 def test_teardown_removes_what_a_killed_node_left_once_its_peers_are_gone(spawn, tmp_path,
                                                                          python):
-    """A peer maps the killed participant's segment and ports, so those stay while it lives;
-    the spawner's teardown removes them once every process of the test is stopped (the peer
-    cleanly: it unmaps, but leaves, what is not its own)."""
+    """A peer maps the killed participant's segment, so it stays while the peer lives; the
+    spawner's teardown removes it once every process of the test is stopped (the peer cleanly:
+    it unmaps, but leaves, what is not its own)."""
     script = tmp_path / 'hung.py'
     script.write_text(HUNG_NODE, encoding='utf-8')
     inner = type(spawn)(spawn.env, tmp_path)   # a second spawner, torn down inside the test
@@ -176,18 +201,16 @@ def test_teardown_removes_what_a_killed_node_left_once_its_peers_are_gone(spawn,
         hung = inner([python, str(script), 'hung_three'], name='hung')
         assert wait_for(lambda: 'ready' in inner.output(peer) and 'ready' in inner.output(hung))
 
-        def own_segments(pid):   # a participant keeps the lock file of its own segment open
-            files = held([pid])
-            return {p for p in files if p + '_el' in files and 'port' not in p}
         # The peer has found it: it maps the hung participant's own segment.
         assert wait_for(lambda: own_segments(hung.pid) and own_segments(hung.pid)
                         <= set(held([peer.pid])))
         hung_files = held([hung.pid])
+        own = own_segments(hung.pid)
         assert inner.kill(hung) == -9
-        assert [p for p, ident in hung_files.items() if same_file(p, ident)], \
-            'nothing of it was still mapped by the peer'
+        assert segments_left(hung_files), 'nothing of it was still mapped by the peer'
     finally:
         inner.stop_all()
-    left = {p for p, ident in hung_files.items() if same_file(p, ident)}
+    left = segments_left(hung_files)
     assert left <= set(held()), f'the killed node left {sorted(left - set(held()))}'
+    assert not [s for s in own if same_file(s, hung_files[s])], sorted(left)
     assert peer.returncode == 0, inner.output(peer)   # it stopped on SIGINT: the sweep came after
