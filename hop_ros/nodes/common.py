@@ -271,14 +271,23 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
             if done is not None:
                 done.add_done_callback(lambda _f, n=node: _on_done(n, ended, end_when_done))
         spin_until_stopped(executor, ended)
+        # A stop signal from here on must not cut the bounded wait below short, nor (SIGTERM's
+        # default) end the process without its teardown: a runner stops a finished run's nodes
+        # at once, and its SIGINT, raised inside the simulator's wait, can cost a recorder beside
+        # the run its last events (a stress round's bag lacked the last four). Teardown ignores
+        # them as well.
+        _ignore_stop_signals()
         # Let what was published reach every reader before the process (and with it the
         # reliable writers' resend buffers) goes away: everything when the run ended by itself;
         # after a stop signal the durable events (a reader matched late gets those by repair).
         # Once the runner is gone, a short wait: for the other readers (ORPHAN_FLUSH_BOUND).
         bound = ORPHAN_FLUSH_BOUND if orphaned.is_set() else FLUSH_BOUND
         end = time.monotonic() + bound
-        for node in nodes:
-            flush(node, max(0.0, end - time.monotonic()), durable_only=not ended.done())
+        acked = [flush(node, max(0.0, end - time.monotonic()), durable_only=not ended.done())
+                 for node in nodes]
+        if not all(acked):
+            _log_warning(name, f'not every reader had acknowledged the last messages after '
+                               f'{bound:g} s: some may not have arrived')
         for node in nodes:
             finish = getattr(node, 'finish_run', None)
             if finish is not None:
@@ -291,14 +300,18 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
     finally:
         # A second Ctrl-C (or a wrapper forwarding the signal again) must not interrupt the
         # teardown half-way: that aborts inside the middleware instead of exiting.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _ignore_stop_signals()
         for node in reversed(nodes):
             node.destroy_node()
             # A node that failed at its job after starting (the recorder's disk is full) says so.
             status = status or int(getattr(node, 'exit_status', 0) or 0)
         rclpy.try_shutdown()
     return status
+
+
+def _ignore_stop_signals() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
 
 
 def _on_done(node, ended, end_when_done: bool) -> None:
@@ -370,6 +383,11 @@ def flush(node, timeout: float = FLUSH_BOUND, durable_only: bool = False) -> boo
 def one_line(exc: BaseException) -> str:
     """An exception's message on one line (what a user error prints)."""
     return ' '.join(str(exc).split())
+
+
+def _log_warning(name: str, text: str) -> None:
+    import rclpy.logging
+    rclpy.logging.get_logger(name).warning(text)
 
 
 def _log_error(name: str, text: str) -> None:

@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import fnmatch
 import os
-import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -271,12 +270,10 @@ class Recorder(Node):
     def finish_run(self, executor) -> None:
         """After the stop signal: messages DDS already delivered are still written.
 
-        A second SIGINT/SIGTERM meanwhile is ignored (as during run_node's teardown, which
-        follows): the default handlers would raise inside a write (a half-written chunk) or,
-        for SIGTERM, end the process with the bag unfinished.
+        run_nodes ignores a second SIGINT/SIGTERM meanwhile: the default handlers would raise
+        inside a write (a half-written chunk) or, for SIGTERM, end the process with the bag
+        unfinished.
         """
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, signal.SIG_IGN)
         executor.spin_until_future_complete(Future(), timeout_sec=self.drain_time)
 
     def destroy_node(self) -> None:

@@ -1,0 +1,88 @@
+"""The end of a node process (hop_ros.nodes.common.run_nodes): its bounded wait for readers.
+
+A run that ends by itself waits up to FLUSH_BOUND for every reader to acknowledge what it
+published. The suite stops a finished run's nodes at once, so a stop signal often lands in
+that wait; it must not cut it short (a stress round's recorder lacked a run's last events).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import textwrap
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from _suite_helpers import child_env, wait_for_text  # noqa: E402
+
+# A node that publishes a burst of durable events once a reader has matched and the test says
+# go (a file), then ends its run, as the simulator does after its last apex.
+BURST_NODE = textwrap.dedent('''
+    import os, sys
+    from rclpy.node import Node
+    from rclpy.task import Future
+    from std_msgs.msg import Float64
+    from hop_ros.interfaces import EVENT_QOS
+    from hop_ros.nodes.common import profile, run_node
+
+    class Burst(Node):
+        def __init__(self):
+            super().__init__('burst')
+            self.done = Future()
+            self.pub = self.create_publisher(Float64, 'burst/events', profile(EVENT_QOS))
+            self.timer = self.create_timer(0.05, self.tick)
+
+        def tick(self):
+            if self.pub.get_subscription_count() < 1:
+                return
+            print('matched', flush=True)
+            if not os.path.exists(sys.argv[1]):
+                return
+            self.timer.cancel()
+            for i in range(100):
+                self.pub.publish(Float64(data=float(i)))
+            print('published', flush=True)
+            self.done.set_result(None)
+
+    sys.exit(run_node(Burst, sys.argv[:1], name='burst'))
+''')
+
+READER = textwrap.dedent('''
+    import rclpy
+    from std_msgs.msg import Float64
+    from hop_ros.interfaces import EVENT_QOS
+    from hop_ros.nodes.common import profile
+    rclpy.init()
+    node = rclpy.create_node('slow_reader')
+    node.create_subscription(Float64, 'burst/events', lambda m: None, profile(EVENT_QOS))
+    print('ready', flush=True)
+    try:
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+''')
+
+
+def test_a_stop_signal_does_not_cut_the_end_of_run_wait_short(spawn, tmp_path):
+    go = tmp_path / 'go'
+    env = child_env(spawn.env)
+    reader = spawn([sys.executable, '-c', READER], name='reader', env=env)
+    assert wait_for_text(spawn, reader, 'ready', 60), spawn.output(reader)
+    writer = spawn([sys.executable, '-c', BURST_NODE, str(go)], name='burst', env=env)
+    assert wait_for_text(spawn, writer, 'matched', 60), spawn.output(writer)
+    # A stopped reader acknowledges nothing: the writer's wait can only end at its bound.
+    os.kill(reader.pid, signal.SIGSTOP)
+    try:
+        go.touch()
+        assert wait_for_text(spawn, writer, 'published', 30), spawn.output(writer)
+        writer.send_signal(signal.SIGINT)     # as the suite stops a finished run
+        assert spawn.wait(writer, 30) == 0, spawn.output(writer)
+    finally:
+        os.kill(reader.pid, signal.SIGCONT)
+    out = spawn.output(writer)
+    # The wait ran to its bound, and said so; an interrupted one ends with neither.
+    assert 'not every reader had acknowledged the last messages' in out, out
+    assert 'Traceback' not in out, out
