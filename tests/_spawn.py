@@ -40,11 +40,14 @@ class Spawner:
         self.procs.append((proc, log))
         return proc
 
-    def output(self, proc: subprocess.Popen) -> str:
+    def _log(self, proc: subprocess.Popen) -> Path:
         for p, log in self.procs:
             if p is proc:
-                return log.read_text(errors='replace')
+                return log
         raise KeyError(proc)
+
+    def output(self, proc: subprocess.Popen) -> str:
+        return self._log(proc).read_text(errors='replace')
 
     def wait(self, proc: subprocess.Popen, timeout: float) -> int:
         """``proc``'s exit status; a child still running after ``timeout`` s fails the test
@@ -77,10 +80,8 @@ class Spawner:
             pass
 
     def _append(self, proc: subprocess.Popen, text: str) -> None:
-        for p, log in self.procs:
-            if p is proc and text:
-                with open(log, 'a', encoding='utf-8') as fh:
-                    fh.write(text)
+        with open(self._log(proc), 'a', encoding='utf-8') as fh:
+            fh.write(text)
 
     def kill(self, proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
         """SIGKILL ``proc``'s process group, as a crash would, and remove the Fast DDS files

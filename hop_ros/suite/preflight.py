@@ -3,7 +3,8 @@
 The nodes' own declarations (names, types, ranges, choices, cross-checks such as a release height
 below L0) are the only definition of what they accept; building them here, in a context whose
 DDS discovery is off and whose only transport is UDP, applies exactly those checks without a node
-becoming visible to anybody or touching shared memory. Side effects are avoided: the analysis node is built without its bag.
+becoming visible to anybody or touching shared memory. Side effects are avoided: the analysis
+node is built without its bag.
 """
 
 from __future__ import annotations
