@@ -55,6 +55,11 @@ class ActuatorNode(Node):
         # First: destroy_node() reads them, also after a constructor that raised.
         self.answers = 0
         self.fallbacks = 0   # answers given with the previous activation, not their step's own
+        # Where a loop starved: the longest run of fallbacks in a row, as (answers, stamp [ns] of
+        # its first state, stamp [ns] of the newest value then: behind it, the pattern node was
+        # behind).
+        self.longest_run = (0, 0, 0)
+        self._run = (0, 0, 0)
         declare_string(self, 'fl_model', 'hill', 'Force-length law Fl.', choices=LAWS)
         declare_string(self, 'fv_model', 'hill', 'Force-velocity law Fv.', choices=LAWS)
         self._base = declare_model_params(self, read_only=False)
@@ -220,7 +225,9 @@ class ActuatorNode(Node):
                 return
             if self._source == 'stamped' or self._stamped_sub.get_publisher_count() > 0:
                 if self._timeout == 0.0 and self._stamped:
-                    self.fallbacks += 1   # a realtime answer without its step's own activation
+                    # A realtime answer without its step's own activation.
+                    self._answer(msg, self._activation, own=False)
+                    return
                 else:
                     pending = self._pending
                     if pending is not None:
@@ -240,14 +247,24 @@ class ActuatorNode(Node):
 
     def _answer_late(self) -> None:
         msg, self._pending = self._pending, None
-        self.fallbacks += 1
         self.get_logger().warning(
             f'no {ACTIVATION_STAMPED_TOPIC} for the state at t = '
             f'{stamp_ns(msg.header.stamp) / 1e9:.6f} s within {self._pending_wait:g} s; using the '
             f'previous activation {self._activation:g}', throttle_duration_sec=2.0)
-        self._answer(msg, self._activation)
+        self._answer(msg, self._activation, own=False)
 
-    def _answer(self, state: JointState, a: float) -> None:
+    def _answer(self, state: JointState, a: float, own: bool = True) -> None:
+        """Publish the force for ``state`` at activation ``a``; ``own``: its step's own value."""
+        if own:
+            self._run = (0, 0, 0)
+        else:
+            self.fallbacks += 1
+            n, first, newest = self._run
+            if n == 0:
+                first, newest = stamp_ns(state.header.stamp), max(self._stamped, default=0)
+            self._run = (n + 1, first, newest)
+            if n + 1 > self.longest_run[0]:
+                self.longest_run = self._run
         i = self._joint_index(state)
         force = self._law.force(a, state.position[i], state.velocity[i])
         # What a state without its own value gets: the activation of the step before (the
@@ -260,9 +277,12 @@ class ActuatorNode(Node):
 
     def destroy_node(self) -> None:
         if self.fallbacks:
+            n, first, newest = self.longest_run
             self.get_logger().info(
                 f'{self.fallbacks} of {self.answers} answers used the previous activation: '
-                f"their step's own {ACTIVATION_STAMPED_TOPIC} had not arrived")
+                f"their step's own {ACTIVATION_STAMPED_TOPIC} had not arrived. The longest run, "
+                f'{n} in a row, began at the state of t = {first / 1e9:.3f} s, when the newest '
+                f'value was for t = {newest / 1e9:.3f} s')
         super().destroy_node()
 
 

@@ -64,6 +64,16 @@ def test_realtime_actuator_waits_for_the_first_stamped_value_only(tools, ros_con
         state_pub.publish(_state(1_000_000))
         assert spin_until(executor, lambda: len(answers) == 2)
         assert answers[1] == (1_000_000, 0.7) and act.fallbacks == 1
+        # Where it starved: the longest run of such answers, its first state, the newest value.
+        state_pub.publish(_state(2_000_000))
+        assert spin_until(executor, lambda: len(answers) == 3)
+        value_pub.publish(_value(3_000_000, 0.4))
+        assert spin_until(executor, lambda: 3_000_000 in act._stamped)
+        for ns in (3_000_000, 4_000_000):
+            state_pub.publish(_state(ns))
+            assert spin_until(executor, lambda: answers[-1][0] == ns)
+        assert answers[2:] == [(2_000_000, 0.7), (3_000_000, 0.4), (4_000_000, 0.4)]
+        assert act.fallbacks == 3 and act.longest_run == (2, 1_000_000, 0)
     finally:
         for node in (act, io):
             executor.remove_node(node)
