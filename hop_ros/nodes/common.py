@@ -11,6 +11,7 @@ which :func:`run_node` turns into one log line and exit status 2.
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -270,6 +271,12 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
             done = getattr(node, 'done', None)
             if done is not None:
                 done.add_done_callback(lambda _f, n=node: _on_done(n, ended, end_when_done))
+        # What the imports and the nodes' construction left (~120,000 objects) would be
+        # traversed by the process's first full collection, early in the run: 30-110 ms in
+        # each node beside a busy core, as long as a realtime pattern node's lead. Collected
+        # now and frozen, it is never traversed again.
+        gc.collect()
+        gc.freeze()
         spin_until_stopped(executor, ended)
         # A stop signal from here on must not cut the bounded wait below short, nor (SIGTERM's
         # default) end the process without its teardown: a runner stops a finished run's nodes

@@ -86,3 +86,40 @@ def test_a_stop_signal_does_not_cut_the_end_of_run_wait_short(spawn, tmp_path):
     # The wait ran to its bound, and said so; an interrupted one ends with neither.
     assert 'not every reader had acknowledged the last messages' in out, out
     assert 'Traceback' not in out, out
+
+
+# A node that says, in its first callback, how many objects the process froze at its start and
+# how many a full collection would still traverse.
+GC_PROBE_NODE = textwrap.dedent('''
+    import gc, sys
+    from rclpy.node import Node
+    from rclpy.task import Future
+    from hop_ros.nodes.common import run_node
+
+    class Probe(Node):
+        def __init__(self):
+            super().__init__('gc_probe')
+            self.done = Future()
+            self.timer = self.create_timer(0.01, self.tick)
+
+        def tick(self):
+            self.timer.cancel()
+            print(f'frozen {gc.get_freeze_count()} tracked {len(gc.get_objects())}', flush=True)
+            self.done.set_result(None)
+
+    sys.exit(run_node(Probe, sys.argv[:1], name='gc_probe'))
+''')
+
+
+def test_a_node_spins_with_its_startup_objects_frozen(spawn):
+    """The first full collection of a node's process traversed every object its imports left:
+    30-100 ms beside a busy core, early in a run, and a realtime pattern node fell more than its
+    100 ms lead behind (234 answers in a row without their own activation). run_nodes collects
+    and freezes them before the spin, so a collection in the run traverses only what it made."""
+    proc = spawn([sys.executable, '-c', GC_PROBE_NODE], name='gc_probe',
+                 env=child_env(spawn.env))
+    assert spawn.wait(proc, 60) == 0, spawn.output(proc)
+    line = [x for x in spawn.output(proc).splitlines() if x.startswith('frozen ')]
+    assert len(line) == 1, spawn.output(proc)
+    frozen, tracked = (int(x) for x in line[0].split()[1::2])
+    assert frozen > 10 * tracked, line
