@@ -18,6 +18,10 @@ from _domains import next_domain  # noqa: E402
 from _spawn import Spawner  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
 
+# A stuck test process fails its test, with its stacks.
+from _watchdog import (pytest_configure, pytest_runtest_protocol,  # noqa: E402,F401
+                       pytest_unconfigure)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -36,8 +40,12 @@ def ros_domain(monkeypatch) -> int:
 
 
 @pytest.fixture
-def ros_context(ros_domain):
-    """An initialised rclpy context on the test's domain, shut down afterwards."""
+def ros_context(ros_domain, spawn):
+    """An initialised rclpy context on the test's domain, shut down afterwards.
+
+    Set up after ``spawn``, so shut down before it stops the test's children: the test's
+    participant is gone before their endpoints go. Receiving such a removal is one half of the
+    Fast DDS 3.2 deadlock (tests/_watchdog.py)."""
     import rclpy
 
     context = rclpy.Context()

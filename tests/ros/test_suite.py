@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,8 +45,18 @@ def run_suite(spawn, tmp_path, *args: str, name: str = 'suite') -> dict:
     summary_file = tmp_path / f'{name}.json'
     proc = spawn(suite_cmd(*args, '--summary-json', str(summary_file), '--timeout',
                            str(RUN_TIMEOUT), '-q'), name=name, env=child_env(spawn.env))
-    assert spawn.wait(proc, RUN_WAIT) == 0, spawn.output(proc)
+    assert spawn.wait(proc, RUN_WAIT) == 0, spawn.output(proc) + node_logs(args)
     return json.loads(summary_file.read_text())
+
+
+def node_logs(args) -> str:
+    """The end of each node's log of a run given ``--log-dir``: what a failed run's own
+    output (one line) cannot say."""
+    if '--log-dir' not in args:
+        return ''
+    logs = sorted(Path(args[args.index('--log-dir') + 1]).glob('*.log'))
+    return ''.join(f'\n--- {log.name}\n' + '\n'.join(log.read_text(errors='replace')
+                                                      .splitlines()[-20:]) for log in logs)
 
 
 def bag_events(bag) -> list[tuple[str, float, float]]:
