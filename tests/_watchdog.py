@@ -15,6 +15,7 @@ watchdog, reading the pipe on stdin.
 
 from __future__ import annotations
 
+import math
 import os
 import select
 import signal
@@ -59,11 +60,20 @@ WATCHDOG = pytest.StashKey[Watchdog]()
 
 
 def pytest_configure(config):
-    config.stash[WATCHDOG] = Watchdog(float(os.environ.get(BOUND_VARIABLE, DEFAULT_BOUND)))
+    value = os.environ.get(BOUND_VARIABLE, str(DEFAULT_BOUND))
+    try:
+        bound = float(value)
+    except ValueError:
+        bound = math.nan
+    if not bound > 0:
+        raise pytest.UsageError(f'{BOUND_VARIABLE}={value!r}: expected seconds, a number > 0')
+    config.stash[WATCHDOG] = Watchdog(bound)
 
 
 def pytest_unconfigure(config):
-    config.stash[WATCHDOG].close()
+    watchdog = config.stash.get(WATCHDOG, None)
+    if watchdog is not None:
+        watchdog.close()
 
 
 @pytest.hookimpl(hookwrapper=True)
