@@ -17,7 +17,7 @@ case "$rounds" in ''|*[!0-9]*) echo "stress-tests: ROUNDS=$rounds: expected a wh
 timeout -k 5 7200 "$root/.venv/bin/python" -c 'while True: pass' &
 hog=$!
 log=
-trap 'kill "$hog" 2>/dev/null; wait "$hog" 2>/dev/null; rm -f "$log"' EXIT
+trap 'kill "$hog" 2>/dev/null; wait "$hog" 2>/dev/null; rm -rf "$log" "${PYTEST_DEBUG_TEMPROOT:-}"' EXIT
 # Ctrl-C reaches every process of the job, pytest too, and ends every round, not only the one
 # running; a TERM to this script alone takes effect once the running round has ended.
 trap 'exit 130' INT
@@ -26,6 +26,9 @@ trap 'exit 143' TERM
 total_failed=0
 for round in $(seq 1 "$rounds"); do
   log=$(mktemp)
+  # The round's test files (pytest's tmp_path: bags, node logs) under a root of its own, kept
+  # with a failed round's output.
+  export PYTEST_DEBUG_TEMPROOT=$(mktemp -d)
   bash "$root/scripts/test.sh" tests/ros tests/bag "$@" >"$log" 2>&1
   rc=$?
   # test.sh's last line sums its runs: "test: N failed, N passed, N skipped, N errors in ...".
@@ -41,10 +44,11 @@ for round in $(seq 1 "$rounds"); do
     mkdir -p out
     kept="out/stress-round-$round-$(date +%Y%m%d-%H%M%S).log"
     cp "$log" "$kept"
-    echo "  output: $kept"
+    mv "$PYTEST_DEBUG_TEMPROOT" "${kept%.log}-files"
+    echo "  output: $kept, its test files: ${kept%.log}-files"
     total_failed=$((total_failed + failed))
   fi
-  rm -f "$log"
+  rm -rf "$log" "$PYTEST_DEBUG_TEMPROOT"
 done
 echo "stress: $rounds round(s) with one core busy, $total_failed failure(s)"
 [ "$total_failed" -eq 0 ]

@@ -72,8 +72,10 @@ def test_suite_run_recorded_without_loss_and_replayed_into_analysis(spawn, child
         # The run does not wait for a recorder started beside it, which may match the state
         # writer after the first steps; from its first message on, no gap anywhere (a reset
         # may repeat a stamp, it never skips one).
-        assert len(stamps) > 1000 and steps.min() >= 0 and steps.max() == period, \
-            (topic, sorted(set(steps.tolist())))
+        gaps = [(float(stamps[i]) / 1e9, int(steps[i] // period) - 1) for i in np.flatnonzero(
+            (steps < 0) | (steps > period))]
+        assert len(stamps) > 1000 and not gaps, \
+            f'{topic}: {len(stamps)} recorded; (stamp [s] before a gap, steps missing): {gaps}'
     # A recorder started beside the run holds every event the run published, exactly once and
     # in order: the events are durable and the recorder subscribes as the publisher offers.
     events = [m.decode() for m in _published(bag, '/hopper/apex_event')]
