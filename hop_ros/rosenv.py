@@ -222,13 +222,15 @@ SHM_PREFIXES = ('/dev/shm/fastdds_', '/dev/shm/fastrtps_', '/dev/shm/fast_datash
                 '/dev/shm/sem.fastdds_', '/dev/shm/sem.fastrtps_')
 
 
-def held_shm_files(pgid: int | None = None) -> dict[str, tuple[int, int]]:
+def held_shm_files(pgid: int | None = None,
+                   prefixes: tuple[str, ...] = SHM_PREFIXES) -> dict[str, tuple[int, int]]:
     """The Fast DDS files in /dev/shm that the live members of process group ``pgid`` (None:
     every process we can see) map or hold open: {path: (st_dev, st_ino)}.
 
     Fast DDS names carry no PID, so this is how to tell a process's files: its participant
     segment, the ports it listens on (each with an ``_el`` lock file it keeps open) and the
     ports and segments of others it talks to (mapped). Take it before the process dies.
+    ``prefixes``: the paths that count.
     """
     pids = (group_members(pgid) if pgid is not None
             else [int(d) for d in os.listdir('/proc') if d.isdigit()])
@@ -243,13 +245,13 @@ def held_shm_files(pgid: int | None = None) -> dict[str, tuple[int, int]]:
         for line in lines:
             # address perms offset major:minor inode path
             fields = line.split(maxsplit=5)
-            if len(fields) == 6 and _is_fastdds(fields[5]):
+            if len(fields) == 6 and fields[5].startswith(prefixes):
                 major, minor = (int(x, 16) for x in fields[3].split(':'))
                 files[fields[5]] = (os.makedev(major, minor), int(fields[4]))
         for fd in fds:
             try:
                 target = os.readlink(f'/proc/{pid}/fd/{fd}')
-                if _is_fastdds(target):
+                if target.startswith(prefixes):
                     st = os.stat(f'/proc/{pid}/fd/{fd}')   # the open file, even if unlinked
                     files[target] = (st.st_dev, st.st_ino)
             except OSError:
@@ -302,6 +304,54 @@ def clean_shm(files: Mapping[str, tuple[int, int]]) -> list[str]:
             removed.append(path)
         except OSError:
             pass
+    return removed
+
+
+# [s] How long a port's file may be empty before its creator counts as dead: a creator sizes
+# the file right after creating it.
+EMPTY_PORT_AGE = 2.0
+
+
+def remove_empty_ports(shm_dir: str = '/dev/shm') -> list[str]:
+    """Remove the empty Fast DDS port files that no process holds; returns their paths.
+
+    A participant killed between creating a port's file and sizing it leaves the file empty.
+    Every later participant that takes that port number (a participant id in a domain) then
+    waits for it to be initialised, forever, inside boost::interprocess, holding the GIL:
+    ``rclpy.init``/``Node()`` never returns, and SIGTERM is never handled. A stress round's
+    simulator hung so, in ``SharedMemGlobal::open_port_internal``, on an empty port file
+    left 40 minutes before. A creator holds its file open from the start, so an empty one
+    that nobody holds, older than EMPTY_PORT_AGE, has no creator left. Called before each of
+    our processes makes its participant.
+    """
+    now = time.time()
+    candidates = {}
+    try:
+        names = os.listdir(shm_dir)
+    except OSError:
+        return []
+    for name in names:
+        if not name.startswith(('fastdds_port', 'fastrtps_port')) or name.endswith('_el'):
+            continue
+        path = os.path.join(shm_dir, name)
+        try:
+            st = os.stat(path)
+        except OSError:
+            continue
+        if st.st_size == 0 and st.st_uid == os.getuid() and now - st.st_mtime > EMPTY_PORT_AGE:
+            candidates[path] = (st.st_dev, st.st_ino)
+    if not candidates:
+        return []
+    in_use = set(held_shm_files(prefixes=(shm_dir.rstrip('/') + '/',)).values())
+    removed = []
+    for path, ident in candidates.items():
+        try:
+            st = os.stat(path)
+            if (st.st_dev, st.st_ino) == ident and st.st_size == 0 and ident not in in_use:
+                os.unlink(path)
+                removed.append(path)
+        except OSError:
+            continue
     return removed
 
 

@@ -49,6 +49,7 @@ def ros_context(ros_domain, spawn):
     import rclpy
 
     context = rclpy.Context()
+    rosenv.remove_empty_ports()
     rclpy.init(context=context, domain_id=ros_domain)
     try:
         yield context

@@ -25,6 +25,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType)
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hop_ros import rosenv
 from hop_ros.interfaces import EXECUTORS, Qos
 
 def profile(qos: Qos) -> QoSProfile:
@@ -251,6 +252,7 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if args is None else args)
+    rosenv.remove_empty_ports()
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - a malformed --ros-args line is a user error

@@ -271,11 +271,13 @@ def _parse_cli(argv: Sequence[str]) -> list:
 def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
 
+    from hop_ros import rosenv
     from hop_ros.nodes.common import user_errors
     argv = list(sys.argv if argv is None else argv)
     try:
         rest = remove_ros_args(argv)[1:]
         overrides = _parse_cli(rest)
+        rosenv.remove_empty_ports()
         rclpy.init(args=argv)
     except Exception as exc:  # noqa: BLE001 - a malformed --ros-args line is a user error
         print(f'player: error: {" ".join(str(exc).split())}', file=sys.stderr)

@@ -74,6 +74,7 @@ class SuiteRun:
         self.env = rosenv.apply_ros_defaults()
         self.domain = int(self.env['ROS_DOMAIN_ID'])
         self.context = rclpy.Context()
+        rosenv.remove_empty_ports()
         # Our own signal handling: Ctrl-C must stop the children, not just our context.
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.observer = RunObserver(self.context, namespace)
