@@ -4,6 +4,7 @@ killed actuator, and the realtime mode. Real node processes / real DDS, bounded 
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 
@@ -21,6 +22,8 @@ from hop_ros.interfaces import (ACTIVATION_TOPIC, COMMAND_QOS, FORCE_TOPIC,  # n
                                 STATE_QOS, STATE_TOPIC)
 from hop_ros.nodes.common import profile, time_msg  # noqa: E402
 from hop_ros.nodes.simulator import SimulatorNode  # noqa: E402
+
+WAIT = 30.0   # [s] bound of a wait on a condition
 
 
 @pytest.mark.parametrize('node, args, expected', [
@@ -72,8 +75,17 @@ class Prober:
 
     def activation(self, a: float):
         self.act_pub.publish(Float64(data=a))
-        # Let it land before the next state (two topics have no common order).
-        self.tools.spin_until(self.executor, lambda: False, timeout=0.2)
+
+    def answered_with(self, a: float) -> tuple[float, float] | None:
+        """States until one is answered with activation ``a``, as (a, force); None if none is
+        within WAIT. The activation and the states are two topics with no common order, so the
+        answers to the first states may still have the activation before."""
+        deadline = time.monotonic() + WAIT
+        while time.monotonic() < deadline:
+            answer = self.state()
+            if answer[0] == a:
+                return answer
+        return None
 
     def state(self, y=0.95, v=-0.5):
         self.k += 1
@@ -98,18 +110,19 @@ def test_activation_validation(tools, node_proc, spawn, ros_context):
         prober.wait_matched()
         law = MuscleLaw('hill', 'hill')
         prober.activation(0.3)
-        a, force = prober.state(0.95, -0.5)
-        assert a == 0.3 and force == law.force(0.3, 0.95, -0.5)
+        assert prober.answered_with(0.3) == (0.3, law.force(0.3, 0.95, -0.5))
 
         for bad in [math.nan] * 10 + [math.inf, -math.inf]:
             prober.act_pub.publish(Float64(data=bad))
         prober.activation(math.nan)
+        # Rejected (the log says so), and whenever they arrive, the answers keep 0.3.
+        assert tools.wait_output(spawn, proc, 'rejected', executor=prober.executor)
         assert prober.state()[0] == 0.3
 
         prober.activation(1.7)
-        assert prober.state()[0] == 1.0
+        assert prober.answered_with(1.0)
         prober.activation(-0.2)
-        assert prober.state()[0] == 0.0
+        assert prober.answered_with(0.0)
         # (its warning falls in the 1 s throttle window of the 1.7 one)
         assert tools.wait_output(spawn, proc, 'clamped to 1', executor=prober.executor)
     finally:
