@@ -110,8 +110,18 @@ def test_pairs_and_return_map(ros_context):
         events = event_script()
         obs.play(events, executor)
         want = expected_pairs(events)
-        assert spin_until(executor, lambda: len(obs.pairs) >= len(want), WAIT)
-        spin_until(executor, lambda: False, 0.3)  # drain anything still in flight
+        n_maps = len(want) - FIRST_MAP + 1
+        # A barrier: one more apex, whose pair and map come after any the script caused (each
+        # topic has one writer, in order), so what came before them is all there is.
+        last = events[-1]
+        barrier = ('apex', linear_map(last[1]), last[2] + 0.5)
+        obs.play([barrier], executor)
+        assert spin_until(executor, lambda: [last[1], barrier[1]] in obs.pairs
+                          and any(m[RETURN_MAP_FIELDS.index('n')] == len(want) - 1
+                                  for m in obs.maps), WAIT)
+        assert obs.pairs[-1] == [last[1], barrier[1]] and len(obs.maps) == n_maps + 1
+        obs.pairs.pop()
+        obs.maps.pop()
         # Exactly the natural pairs: one per apex, none from an apex to the next release.
         assert len(obs.pairs) == len(want)
         assert np.allclose(obs.pairs, want, rtol=0, atol=1e-15)
@@ -128,7 +138,7 @@ def test_pairs_and_return_map(ros_context):
         assert final['r2'] == pytest.approx(1.0, abs=1e-9)
         # The far initial drop (1.2 -> 1.032 -> 1.0992) is left out of the local fit.
         assert final['n'] == len(want) - 2
-        assert len(obs.maps) == len(want) - FIRST_MAP + 1
+        assert len(obs.maps) == n_maps
     finally:
         executor.shutdown()
         analysis.destroy_node()
