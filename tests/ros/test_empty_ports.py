@@ -15,6 +15,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from _domains import next_domain  # noqa: E402
 from _suite_helpers import child_env, wait_for_text  # noqa: E402
 from hop_ros import rosenv  # noqa: E402
 
@@ -42,20 +43,26 @@ def test_only_old_empty_unheld_ports_are_removed(tmp_path):
     assert all(p.exists() for p in (fresh, sized, lock, segment, held))
 
 
-def test_a_node_starts_beside_an_empty_port_of_its_own_number(spawn, ros_domain):
-    # The ports of participant 0 of this domain (Fast DDS 3's and 2's names): what the node,
-    # the first participant here, takes.
-    base = 7400 + 250 * ros_domain
-    files = [f'/dev/shm/{prefix}_port{base + offset}' for prefix in ('fastdds', 'fastrtps')
-             for offset in (10, 11)]
-    if any(os.path.exists(f) for f in files):
-        pytest.skip(f'a participant of domain {ros_domain} holds its ports')
+def _participant0_ports(domain: int) -> list[str]:
+    """The port files of participant 0 of ``domain`` (Fast DDS 3's and 2's names): what the
+    first participant there takes."""
+    base = 7400 + 250 * domain
+    return [f'/dev/shm/{prefix}_port{base + offset}' for prefix in ('fastdds', 'fastrtps')
+            for offset in (10, 11)]
+
+
+def test_a_node_starts_beside_an_empty_port_of_its_own_number(spawn):
+    # A domain of this test process whose ports have no file yet (Fast DDS leaves a port's
+    # file behind it; a quarter of the domains had one here).
+    domain = next(d for d in (next_domain() for _ in range(rosenv.DOMAIN_RANGE[1]))
+                  if not any(os.path.exists(f) for f in _participant0_ports(d)))
+    files = _participant0_ports(domain)
     try:
         for f in files:
             open(f, 'wb').close()
             os.utime(f, (os.stat(f).st_mtime - OLD,) * 2)
         proc = spawn([sys.executable, '-m', 'hop_ros.nodes.actuator'], name='actuator',
-                     env=child_env(spawn.env))
+                     env={**child_env(spawn.env), 'ROS_DOMAIN_ID': str(domain)})
         assert wait_for_text(spawn, proc, 'actuator ready', 60), spawn.output(proc)
     finally:
         for f in files:
