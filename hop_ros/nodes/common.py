@@ -263,6 +263,15 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
     status = 0
     try:
         kwargs, executor_kind = options(remove_ros_args(argv)[1:])
+        # What the imports left (~120,000 objects) would be traversed by the process's first
+        # full collection, early in the run: 30-110 ms in each node beside a busy core, as long
+        # as a realtime pattern node's lead. Collected now and frozen, it is never traversed
+        # again. Before the nodes are built, so that the time from a node's ready line to its
+        # spin stays as short as it was: with the collection there, a Ctrl-C right after the
+        # ready line left a Jazzy node printing a traceback from a half-made rclpy Future
+        # (inferred: one CI run).
+        gc.collect()
+        gc.freeze()
         executor = make_executor(executor_kind)
         ended = Future()
         for factory in factories:
@@ -273,12 +282,6 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
             done = getattr(node, 'done', None)
             if done is not None:
                 done.add_done_callback(lambda _f, n=node: _on_done(n, ended, end_when_done))
-        # What the imports and the nodes' construction left (~120,000 objects) would be
-        # traversed by the process's first full collection, early in the run: 30-110 ms in
-        # each node beside a busy core, as long as a realtime pattern node's lead. Collected
-        # now and frozen, it is never traversed again.
-        gc.collect()
-        gc.freeze()
         spin_until_stopped(executor, ended)
         # A stop signal from here on must not cut the bounded wait below short, nor (SIGTERM's
         # default) end the process without its teardown: a runner stops a finished run's nodes

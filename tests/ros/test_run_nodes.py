@@ -113,13 +113,14 @@ GC_PROBE_NODE = textwrap.dedent('''
 
 def test_a_node_spins_with_its_startup_objects_frozen(spawn):
     """The first full collection of a node's process traversed every object its imports left:
-    30-100 ms beside a busy core, early in a run, and a realtime pattern node fell more than its
-    100 ms lead behind (234 answers in a row without their own activation). run_nodes collects
-    and freezes them before the spin, so a collection in the run traverses only what it made."""
+    30-110 ms beside a busy core, early in a run, where a realtime pattern node fell more than
+    its 100 ms lead behind (234 answers in a row without their own activation). run_nodes
+    collects and freezes them before it builds the nodes, so a collection in the run traverses
+    only what the nodes made (this probe imports little: 29,000 frozen, 4,800 made after)."""
     proc = spawn([sys.executable, '-c', GC_PROBE_NODE], name='gc_probe',
                  env=child_env(spawn.env))
     assert spawn.wait(proc, 60) == 0, spawn.output(proc)
     line = [x for x in spawn.output(proc).splitlines() if x.startswith('frozen ')]
     assert len(line) == 1, spawn.output(proc)
     frozen, tracked = (int(x) for x in line[0].split()[1::2])
-    assert frozen > 10 * tracked, line
+    assert frozen > 4 * tracked, line
