@@ -23,8 +23,6 @@ from hop_ros.interfaces import (ACTIVATION_TOPIC, COMMAND_QOS, FORCE_TOPIC,  # n
 from hop_ros.nodes.common import profile, time_msg  # noqa: E402
 from hop_ros.nodes.simulator import SimulatorNode  # noqa: E402
 
-WAIT = 30.0   # [s] bound of a wait on a condition
-
 
 @pytest.mark.parametrize('node, args, expected', [
     ('actuator', ['-p', 'fl_model:=bogus'],
@@ -78,9 +76,9 @@ class Prober:
 
     def answered_with(self, a: float) -> tuple[float, float] | None:
         """States until one is answered with activation ``a``, as (a, force); None if none is
-        within WAIT. The activation and the states are two topics with no common order, so the
-        answers to the first states may still have the activation before."""
-        deadline = time.monotonic() + WAIT
+        within tools.WAIT. The activation and the states are two topics with no common order,
+        so the answers to the first states may still have the activation before."""
+        deadline = time.monotonic() + self.tools.WAIT
         while time.monotonic() < deadline:
             answer = self.state()
             if answer[0] == a:
