@@ -110,6 +110,14 @@ EVENT_QOS = Qos(depth=EVENT_DEPTH, transient_local=True)
 MAX_RUN_HOPS = 5_000
 # The run's description: one durable sample, the latest.
 RUN_INFO_QOS = Qos(depth=1, transient_local=True)
+# Its readers hear several writers (their own simulator, another run's, a player): with depth 1
+# a sample that came before the executor took the one ahead of it replaced it. A second suite's
+# simulator lost the first run's description so, under its own, and was not refused.
+RUN_INFO_READER_QOS = Qos(depth=64, transient_local=True)
+# How long a new participant looks for another run in its domain before it starts one (the
+# runner before its nodes, the simulator before its first release). Discovery on loopback took
+# 0.05-0.25 s on an idle machine; under load it takes longer, so a run found later still loses.
+DISCOVERY_WINDOW = 1.0  # [s]
 DIAGNOSTICS_QOS = Qos(depth=10)
 # The picture of the hopper: the latest one durable, so a viewer that opens after a run ended
 # still shows its final state (a volatile RViz/Foxglove subscriber is compatible with it).

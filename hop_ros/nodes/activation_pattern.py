@@ -39,7 +39,7 @@ from hop_ros.model.trigger import TRIGGERS, PatternClock
 from hop_ros.interfaces import (ACTIVATION_JOINT, ACTIVATION_STAMPED_QOS,
                                 ACTIVATION_STAMPED_TOPIC, ACTIVATION_TOPIC,
                                 APEX_EVENT, COMMAND_QOS, EVENT_QOS, EVENT_TOPIC, HOPPER_JOINT,
-                                LATEST_ONLY_QOS, MAX_LEAD_STEPS, RELEASE_EVENT, RUN_INFO_QOS,
+                                LATEST_ONLY_QOS, MAX_LEAD_STEPS, RELEASE_EVENT, RUN_INFO_READER_QOS,
                                 RUN_INFO_TOPIC, STATE_QOS, STATE_TOPIC)
 from hop_ros.nodes import run_info
 from hop_ros.nodes.common import (StartupError, changed_values, choice_error, declare_int,
@@ -114,7 +114,7 @@ class ActivationPatternNode(Node):
         # In this order: rclpy's executor takes what is waiting in the order of creation, and
         # the control period and an event belong before the state that follows them.
         self.create_subscription(String, RUN_INFO_TOPIC, self._on_run_info,
-                                 profile(RUN_INFO_QOS))
+                                 profile(RUN_INFO_READER_QOS))
         self.create_subscription(JointState, EVENT_TOPIC, self._on_event, profile(EVENT_QOS))
         # With a lead, the values of the steps a slow node skips went out with an earlier
         # state's lead; a lead of 1 must see every state.

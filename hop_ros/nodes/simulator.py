@@ -6,9 +6,11 @@ sampled-control mode, so the live loop and the offline model are the same physic
 period is the only time step. ``lockstep`` waits for each step's answer (deterministic);
 ``realtime`` paces steps by the wall clock and holds the last force when an answer is late.
 
-Start: the simulator publishes the release and the state of step 0 (a probe), and steps only
-once every node in ``wait_for_nodes`` subscribes to ``hopper/state`` and an answer to that probe
-has arrived. Events are durable, so nodes that join later still get the whole run.
+Start: the simulator first looks for another run in its domain and namespace (an older one's
+durable ``hopper/run_info`` refuses this one, exit 2), then publishes the release and the state
+of step 0 (a probe), and steps only once every node in ``wait_for_nodes`` subscribes to
+``hopper/state`` and an answer to that probe has arrived. Events are durable, so nodes that join
+later still get the whole run.
 Topics, timing and the reset service: msg_docs/ (README.md has the step diagram).
 """
 
@@ -29,9 +31,10 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from hop_ros.interfaces import (APEX_EVENT, APEX_TOPIC, CLOCK_TOPIC, COMMAND_QOS, DIAGNOSTICS_QOS,
-                                DIAGNOSTICS_TOPIC, EVENT_QOS, EVENT_TOPIC, GROUND_FRAME,
-                                HOPPER_JOINT, RELEASE_EVENT, RESET_SERVICE, RUN_INFO_QOS,
-                                RUN_INFO_TOPIC, STATE_QOS, STATE_TOPIC)
+                                DIAGNOSTICS_TOPIC, DISCOVERY_WINDOW, EVENT_QOS, EVENT_TOPIC,
+                                GROUND_FRAME, HOPPER_JOINT, RELEASE_EVENT, RESET_SERVICE,
+                                RUN_INFO_QOS, RUN_INFO_READER_QOS, RUN_INFO_TOPIC, STATE_QOS,
+                                STATE_TOPIC)
 from hop_ros.model.activation import RELEASE_RANGE
 from hop_ros.model.hopper import APEX, hold_step, on_ground
 from hop_ros.model.muscle import ground_force
@@ -85,6 +88,8 @@ class SimulatorNode(Node):
         self._started = 0.0     # when stepping began
         self._counts = (0, 0)                    # state subscribers, command publishers
         self._clock_on = False   # /clock is published from its first listener on
+        self._up_since = time.monotonic()
+        self._heard: set[str] = set()            # the runs whose run_info came (ours too)
 
         self._info = run_info.new_run(
             self.get_fully_qualified_name(), mode=self._mode, control_period=self._ts,
@@ -104,8 +109,8 @@ class SimulatorNode(Node):
         self._command_sub = self.create_subscription(
             command_type(self._cfg.command_form), self._cfg.command_topic, self._on_command,
             profile(COMMAND_QOS))
-        self.create_subscription(String, RUN_INFO_TOPIC, self._on_run_info,
-                                 profile(RUN_INFO_QOS))
+        self._info_sub = self.create_subscription(String, RUN_INFO_TOPIC, self._on_run_info,
+                                                  profile(RUN_INFO_READER_QOS))
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -149,7 +154,7 @@ class SimulatorNode(Node):
         self._counts = counts
         now = time.monotonic()
         if self.phase == WAITING:
-            if self._named_listeners_present():
+            if self._no_older_run_in_sight(now) and self._named_listeners_present():
                 self.phase, self._probe_since = PROBING, now
                 self._release(self._cfg.release_height)
                 self._publish_state()
@@ -185,8 +190,23 @@ class SimulatorNode(Node):
                  for info in self.get_subscriptions_info_by_topic(pub.topic_name)}
         return all(name in names for name in self._cfg.wait_for)
 
+    def _no_older_run_in_sight(self, now: float) -> bool:
+        """Whether this run may begin: an older run in the domain would have been heard by now.
+
+        Its release would otherwise land in the other run's analysis before the refusal. Past
+        the discovery window, every run_info writer the graph shows must have matched our reader
+        and its durable sample come; five windows bound the wait (a writer that never publishes).
+        """
+        waited = now - self._up_since
+        if waited < DISCOVERY_WINDOW:
+            return False
+        writers = self.count_publishers(RUN_INFO_TOPIC)
+        return waited >= 5 * DISCOVERY_WINDOW or (
+            self._info_sub.get_publisher_count() >= writers and len(self._heard) >= writers)
+
     def _on_run_info(self, msg: String) -> None:
         other = run_info.parse(msg)
+        self._heard.add(msg.data if other is None else other['run_id'])
         if other is None or other['run_id'] == self._info['run_id'] \
                 or not run_info.is_older(other, self._info) or self.phase == FINISHED:
             return

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from hop_ros.interfaces import (EVENT_QOS, EVENT_TOPIC, PAIRS_TOPIC, RETURN_MAP_FIELDS,
-                                RETURN_MAP_TOPIC, RUN_INFO_QOS, RUN_INFO_TOPIC, SIMULATOR,
+                                RETURN_MAP_TOPIC, RUN_INFO_READER_QOS, RUN_INFO_TOPIC, SIMULATOR,
                                 STATE_TOPIC, SUITE_RUNNER)
 from hop_ros.model.apex_pairs import ApexPairs, windowed_fit
 
@@ -47,7 +47,7 @@ class RunObserver:
         self.node.create_subscription(Float64MultiArray, PAIRS_TOPIC, self._on_pair, events)
         self.node.create_subscription(Float64MultiArray, RETURN_MAP_TOPIC, self._on_map, events)
         self.node.create_subscription(String, RUN_INFO_TOPIC, self._on_run_info,
-                                      profile(RUN_INFO_QOS))
+                                      profile(RUN_INFO_READER_QOS))
 
     def expect_fit(self, min_pairs: int, fit_halfwidth: float) -> None:
         """The analysis node's fit settings: when an estimate must follow a pair."""

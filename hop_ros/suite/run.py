@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from hop_ros import rosenv
-from hop_ros.interfaces import LOOP_NODES, SIMULATOR
+from hop_ros.interfaces import DISCOVERY_WINDOW, LOOP_NODES, SIMULATOR
 from hop_ros.suite.config import SuiteConfig
 from hop_ros.suite.processes import (COMPOSED, Children, node_command, ros2_run_available,
                                      write_params_file)
@@ -27,9 +27,6 @@ from hop_ros.suite.summary import base_summary, fill_results, offline_reference
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONTAINER_FLAG = '--composed-container'
-# Discovery on loopback takes 0.05-0.25 s here (ROS-NOTES); a runner looks this long for another
-# run in its domain before it starts anything.
-DISCOVERY_WINDOW = 1.0   # [s], from the runner's start (the checks and the offline model overlap)
 POLL = 0.05              # [s] slice of the runner's own spinning
 
 
@@ -137,6 +134,7 @@ class SuiteRun:
                             f'another with --domain-id N or --namespace /NAME')
 
     def _check_domain(self) -> tuple[int, str]:
+        # The window runs from the runner's start: the checks and the offline model overlap it.
         while time.monotonic() < self.t_start + DISCOVERY_WINDOW:
             if self.interrupt.signal is not None:
                 return EXIT_INTERRUPTED, 'interrupted'
