@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import sys
 from pathlib import Path
 
@@ -18,6 +20,7 @@ pytest.importorskip('rclpy')
 
 from _suite_helpers import (RUN_TIMEOUT, child_env, pattern_for, run_wait,  # noqa: E402
                             wait_for_text)
+from hop_ros import rosenv  # noqa: E402
 from hop_ros.suite.processes import ros2_run_available  # noqa: E402
 
 TOLERANCE_S = 0.05      # live S vs offline S of the sampled model (issue 3)
@@ -27,6 +30,21 @@ RUN_WAIT = run_wait()
 
 def suite_cmd(*args: str) -> list[str]:
     return [sys.executable, '-m', 'hop_ros.suite', *args]
+
+
+def suite_child(suite, node: str) -> int:
+    """The process group of the suite's child that runs ``node`` (``ros2 run hop_ros <node>``
+    or ``python -m hop_ros.nodes.<node>``; each child leads a group of its own)."""
+    for pid in rosenv.descendants(suite.pid):
+        try:
+            with open(f'/proc/{pid}/cmdline', 'rb') as fh:
+                argv = fh.read().decode(errors='replace').split('\0')
+            leader = os.getpgid(pid) == pid
+        except OSError:
+            continue
+        if leader and (node in argv or f'hop_ros.nodes.{node}' in argv):
+            return pid
+    raise AssertionError(f'no {node} process below the suite (pid {suite.pid})')
 
 
 def offline(fl: str, fv: str, pattern_file) -> tuple[float, float]:
@@ -150,9 +168,17 @@ def test_second_suite_in_the_same_domain_is_refused(spawn, tmp_path):
     first = spawn(suite_cmd('--hops', '40', '--summary-json', str(first_file),
                             '--timeout', str(RUN_TIMEOUT)), name='first', env=env)
     assert wait_for_text(spawn, first, '10/40 apexes analysed', RUN_TIMEOUT)
-    second = spawn(suite_cmd('--hops', '40', '--release-height', '1.2', '-q',
-                             '--timeout', str(RUN_TIMEOUT)), name='second', env=env)
-    assert spawn.wait(second, 60) == 2, spawn.output(second)
+    # The first run is held while the second looks (its actuator stopped: a lockstep simulator
+    # waits for the answer), else it could end first: two busy cores took a second runner 12 s
+    # to its check, the first run's last 30 hops 11 s.
+    actuator = suite_child(first, 'actuator')
+    os.killpg(actuator, signal.SIGSTOP)
+    try:
+        second = spawn(suite_cmd('--hops', '40', '--release-height', '1.2', '-q',
+                                 '--timeout', str(RUN_TIMEOUT)), name='second', env=env)
+        assert spawn.wait(second, 60) == 2, spawn.output(second)
+    finally:
+        os.killpg(actuator, signal.SIGCONT)
     out = spawn.output(second)
     errors = [line for line in out.splitlines() if 'error' in line]
     domain = spawn.env['ROS_DOMAIN_ID']
