@@ -111,8 +111,8 @@ MAX_RUN_HOPS = 5_000
 # The run's description: one durable sample, the latest.
 RUN_INFO_QOS = Qos(depth=1, transient_local=True)
 # Its readers hear several writers (their own simulator, another run's, a player): with depth 1
-# a sample that came before the executor took the one ahead of it replaced it. A second suite's
-# simulator lost the first run's description so, under its own, and was not refused.
+# a sample that came before the executor took the one ahead of it replaced it. A simulator
+# started beside an older run lost that run's description so, under its own, and ran.
 RUN_INFO_READER_QOS = Qos(depth=64, transient_local=True)
 # How long a new participant looks for another run in its domain before it starts one (the
 # runner before its nodes, the simulator before its first release). Discovery on loopback took
