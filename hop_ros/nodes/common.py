@@ -165,10 +165,30 @@ def make_executor(kind: str, context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin_until_stopped(executor, done=None, context=None) -> int | None:
-    """Spin until ``done`` completes, SIGINT/SIGTERM arrives, or the context shuts down.
+def catch_stop_signals():
+    """From now on SIGINT and SIGTERM complete the returned future (with the first signal's
+    number) instead of raising KeyboardInterrupt. run_nodes installs this before it builds the
+    nodes: a Ctrl-C sent while they were being built (a test sends it at a node's ready line)
+    was lost twice in a stress round, and the bridge and the recorder ran on (inferred: raised
+    inside a middleware or SDK callback, where it was swallowed)."""
+    from rclpy.task import Future
 
-    Returns the signal number, or None. rclpy's own signal handling must be off
+    stop = Future()
+
+    def on_signal(signum, _frame):
+        if not stop.done():
+            stop.set_result(signum)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
+    return stop
+
+
+def spin_until_stopped(executor, stop, done=None, context=None) -> int | None:
+    """Spin until ``stop`` (:func:`catch_stop_signals`) or ``done`` completes, or the context
+    shuts down; the signal number, or None.
+
+    rclpy's own signal handling must be off
     (``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``): the EventsExecutor of these
     wheels neither runs callbacks from spin(), spin_once() or an unbounded
     spin_until_future_complete(), nor notices a shut-down context, and an interrupt raised inside
@@ -178,24 +198,13 @@ def spin_until_stopped(executor, done=None, context=None) -> int | None:
     import rclpy
     from rclpy.task import Future
 
-    stop = Future()
-    caught: list[int] = []
-
-    def on_signal(signum, _frame):
-        caught.append(signum)
-        if not stop.done():
-            stop.set_result(signum)
-
-    if done is not None:
-        done.add_done_callback(lambda _f: stop.done() or stop.set_result(None))
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        while not stop.done() and rclpy.ok(context=context):
-            executor.spin_until_future_complete(stop, timeout_sec=SPIN_SLICE)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return caught[0] if caught else None
+    until = Future()
+    for future in (stop, done):
+        if future is not None:
+            future.add_done_callback(lambda _f: until.done() or until.set_result(None))
+    while not until.done() and rclpy.ok(context=context):
+        executor.spin_until_future_complete(until, timeout_sec=SPIN_SLICE)
+    return stop.result() if stop.done() else None
 
 
 def executor_option(rest: Sequence[str]) -> tuple[dict, str]:
@@ -252,6 +261,7 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if args is None else args)
+    stop = catch_stop_signals()
     rosenv.remove_empty_ports()
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
@@ -282,7 +292,7 @@ def run_nodes(factories: Sequence[Callable[..., Any]], args: Sequence[str] | Non
             done = getattr(node, 'done', None)
             if done is not None:
                 done.add_done_callback(lambda _f, n=node: _on_done(n, ended, end_when_done))
-        spin_until_stopped(executor, ended)
+        spin_until_stopped(executor, stop, ended)
         # A stop signal from here on must not cut the bounded wait below short, nor (SIGTERM's
         # default) end the process without its teardown: a runner stops a finished run's nodes
         # at once, and its SIGINT, raised inside the simulator's wait, can cost a recorder beside

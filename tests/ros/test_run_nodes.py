@@ -124,3 +124,36 @@ def test_a_node_spins_with_its_startup_objects_frozen(spawn):
     assert len(line) == 1, spawn.output(proc)
     frozen, tracked = (int(x) for x in line[0].split()[1::2])
     assert frozen > 4 * tracked, line
+
+
+# A node that gets a Ctrl-C while it is being built (sent by itself, at its ready line), then
+# has an end of run to finish, as the recorder drains and closes its bag.
+CTRL_C_AT_START_NODE = textwrap.dedent('''
+    import os, signal, sys
+    from rclpy.node import Node
+    from hop_ros.nodes.common import run_node
+
+    class Interrupted(Node):
+        def __init__(self):
+            super().__init__('interrupted')
+            self.get_logger().info('ready')
+            os.kill(os.getpid(), signal.SIGINT)
+            self.timer = self.create_timer(0.01, lambda: None)
+
+        def finish_run(self, executor):
+            print('end of run finished', flush=True)
+
+    sys.exit(run_node(Interrupted, sys.argv[:1], name='interrupted'))
+''')
+
+
+def test_a_ctrl_c_while_the_nodes_are_built_still_stops_cleanly(spawn):
+    """A stop signal that comes while a node is built (a test sends it at the ready line) is
+    held until the spin, which it then ends at once with the whole clean stop. Raised as a
+    KeyboardInterrupt there instead, it skipped the end of run; in a stress round two such
+    Ctrl-Cs were lost and their nodes (the bridge, the recorder) ran on."""
+    proc = spawn([sys.executable, '-c', CTRL_C_AT_START_NODE], name='interrupted',
+                 env=child_env(spawn.env))
+    assert spawn.wait(proc, 60) == 0, spawn.output(proc)
+    out = spawn.output(proc)
+    assert 'end of run finished' in out and 'Traceback' not in out, out
