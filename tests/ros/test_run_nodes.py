@@ -116,14 +116,15 @@ def test_a_node_spins_with_its_startup_objects_frozen(spawn):
     30-110 ms beside a busy core, early in a run, where a realtime pattern node fell more than
     its 100 ms lead behind (234 answers in a row without their own activation). run_nodes
     collects and freezes them before it builds the nodes, so a collection in the run traverses
-    only what the nodes made (this probe imports little: 29,000 frozen, 4,800 made after)."""
+    only what the nodes made (this probe imports little: 29,000 frozen and 4,800 made after on
+    Kilted, 20,500 and 12,100 on Jazzy, whose node makes more)."""
     proc = spawn([sys.executable, '-c', GC_PROBE_NODE], name='gc_probe',
                  env=child_env(spawn.env))
     assert spawn.wait(proc, 60) == 0, spawn.output(proc)
     line = [x for x in spawn.output(proc).splitlines() if x.startswith('frozen ')]
     assert len(line) == 1, spawn.output(proc)
     frozen, tracked = (int(x) for x in line[0].split()[1::2])
-    assert frozen > 4 * tracked, line
+    assert frozen > tracked, line
 
 
 # A node that gets a Ctrl-C while it is being built (sent by itself, at its ready line), then
