@@ -25,13 +25,13 @@ from hop_ros.nodes.simulator import SimulatorNode  # noqa: E402
 
 def older_run(context):
     """A node publishing the durable description of a run that started a minute ago, as its
-    simulator would; (node, description)."""
+    simulator would."""
     node = rclpy.create_node('older_run', context=context)
     info = run_info.new_run('/simulator', mode='lockstep', control_period=1e-3)
     info['started_unix_ns'] -= 60 * 10**9
     node.create_publisher(String, RUN_INFO_TOPIC, profile(RUN_INFO_QOS)).publish(
         run_info.to_msg(info))
-    return node, info
+    return node
 
 
 def test_simulator_releases_nothing_before_it_has_looked_for_another_run(tools, ros_context):
@@ -51,7 +51,7 @@ def test_simulator_releases_nothing_before_it_has_looked_for_another_run(tools, 
         while time.monotonic() < t0 + 0.2 * DISCOVERY_WINDOW:
             executor.spin_once(timeout_sec=0.02)
         assert sim.phase == 'waiting' and not obs.events and not obs.states
-        other, _ = older_run(ros_context)
+        other = older_run(ros_context)
         executor.add_node(other)
         assert tools.spin_until(executor, sim.done.done)
         assert sim.exit_status == 2
@@ -67,14 +67,12 @@ def test_lone_simulator_beside_another_run_exits_2_with_one_line(tools, ros_cont
                                                                 spawn, ros_domain):
     """`python -m hop_ros.nodes.simulator` where another run is: exit 2, one error line naming
     the domain, the other simulator and how to choose another domain or namespace."""
-    other, info = older_run(ros_context)
+    other = older_run(ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(other)
     try:
         proc = node_proc('simulator')
-        deadline = time.monotonic() + tools.WAIT
-        while proc.poll() is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        tools.spin_until(executor, lambda: proc.poll() is not None)
         out = spawn.output(proc)
         assert proc.poll() == 2, out
         errors = [line for line in out.splitlines() if 'ERROR' in line]
